@@ -1,0 +1,38 @@
+# One entry point for every task. Each target creates .venv and installs pinned deps if missing.
+PY      ?= python3
+VENV    := .venv
+VPY     := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+CONFIG  ?= configs/paper.toml
+
+.PHONY: help generate check-generated test verify lint clean
+
+help:
+	@echo "make generate         write generated/ from $(CONFIG)"
+	@echo "make test             run the test suite (pytest)"
+	@echo "make verify           build the C, check it against references, print the table"
+	@echo "make check-generated  fail if generated/ differs from what the generator writes"
+	@echo "make lint             ruff"
+
+$(STAMP): pyproject.toml
+	@test -x $(VPY) || $(PY) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	@touch $(STAMP)
+
+generate: $(STAMP)
+	$(VPY) -m codegen generate --config $(CONFIG) --out generated
+
+check-generated: $(STAMP)
+	$(VPY) -m codegen check --config $(CONFIG) --out generated
+
+test: $(STAMP)
+	$(VPY) -m pytest -q
+
+verify: $(STAMP)
+	$(VPY) -m verify --config $(CONFIG)
+
+lint: $(STAMP)
+	$(VPY) -m ruff check codegen verify tests
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -1,0 +1,455 @@
+"""Scenario configuration: TOML file -> frozen, validated dataclasses.
+
+Every value inside is SI with angles in radians; degrees appear only in the TOML comments.
+Validation collects *every* violated rule before raising, so a user fixing a config sees the
+whole list at once; each message names the field, the value and the rule.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+BARRIERS = ("log", "quadratic")
+
+
+class ConfigError(ValueError):
+    """A configuration broke one or more rules; ``reasons`` lists each one."""
+
+    def __init__(self, source: str, reasons: list[str]):
+        self.source = source
+        self.reasons = list(reasons)
+        lines = "\n".join(f"  - {r}" for r in self.reasons)
+        super().__init__(f"{source}: {len(self.reasons)} problem(s):\n{lines}")
+
+
+@dataclass(frozen=True)
+class Friction:
+    """True friction F(x2) = B*x2 + (Fc + (Fs-Fc)*exp(-(x2/vs)^2)) * tanh(x2/v_eps) [N m]."""
+
+    coulomb: float  # Fc [N m]
+    static: float  # Fs [N m]
+    stribeck_velocity: float  # vs [rad/s]
+    smoothing_velocity: float  # v_eps [rad/s], tanh smoothing of sign(x2)
+
+
+@dataclass(frozen=True)
+class Leakage:
+    """True internal leakage Qt(PL) = Ct*PL*(1 + quadratic*(PL/Ps)^2) [m^3/s]."""
+
+    quadratic: float  # dimensionless growth of leakage with pressure
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """f(t) = torque_amplitude*sin(torque_omega*t) [N m]; Q(t) likewise [m^3/s]."""
+
+    torque_amplitude: float
+    torque_omega: float
+    flow_amplitude: float
+    flow_omega: float
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Table 1 of the paper plus the true nonlinearities the controller must learn."""
+
+    J: float  # inertia [kg m^2]
+    Dm: float  # radian displacement [m^3/rad]
+    Ct: float  # linear leakage coefficient [m^3/s/Pa]
+    kt: float  # valve gain [m^3/s/V/Pa^0.5]
+    B: float  # viscous friction [N m s/rad]
+    beta_e: float  # bulk modulus [Pa]
+    Vt: float  # total control volume [m^3]
+    Ps: float  # supply pressure [Pa]
+    friction: Friction
+    leakage: Leakage
+    disturbance: Disturbance
+
+    @property
+    def x3_of_supply(self) -> float:
+        """x3 = Dm*PL/J at PL = Ps [rad/s^2]: beyond it g(x3, u) in (9) is undefined."""
+        return self.Dm * self.Ps / self.J
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Table 2 design parameters, barrier widths and sampling."""
+
+    barrier: str  # "log" (the paper's BLF) or "quadratic" (its comparison controller)
+    c: tuple[float, float, float]
+    sigma: tuple[float, float]  # sigma_i itself; the law is dW/dt = sigma^-1 (...)
+    tau: tuple[float, float]
+    kb: tuple[float, float, float]  # barrier widths on z1, z2, z3
+    Ts: float  # sample time [s]
+    u_max: float  # valve voltage limit [V]; 0 means no saturation
+
+
+@dataclass(frozen=True)
+class Rbf1:
+    """S1(x2): Gaussians exp(-(x2-o_j)^2/width^2), width = rho in (11)."""
+
+    centres: tuple[float, ...]
+    width: float
+
+
+@dataclass(frozen=True)
+class Rbf2:
+    """S2(x2, x3): exp(-(x2-o_j)^2/w2^2) * exp(-(x3-q_j)^2/w3^2)."""
+
+    centres: tuple[tuple[float, float], ...]
+    widths: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class ReferenceTerm:
+    amplitude: float  # [rad]
+    omega: float  # [rad/s]
+    phase: float  # [rad]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """y_d(t) = sum_k amplitude_k * sin(omega_k t + phase_k)."""
+
+    terms: tuple[ReferenceTerm, ...]
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """Sup-bounds A0..A3 on |y_d^(i)|: sum of |a_k| * omega_k^i."""
+        return tuple(
+            sum(abs(t.amplitude) * t.omega**i for t in self.terms) for i in range(4)
+        )
+
+
+@dataclass(frozen=True)
+class Initial:
+    x: tuple[float, float, float]
+    W1: tuple[float, ...]
+    W2: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Simulation:
+    duration: float  # [s]
+    substeps: int  # RK4 plant steps per controller sample
+
+
+@dataclass(frozen=True)
+class Config:
+    name: str
+    plant: Plant
+    controller: Controller
+    kc: tuple[float, float, float]  # state bounds |x_i| < kc_i
+    rbf1: Rbf1
+    rbf2: Rbf2
+    reference: Reference
+    initial: Initial
+    simulation: Simulation
+
+    def canonical_json(self) -> str:
+        """Stable text of every value; its hash goes into the generated banner."""
+        return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+
+    def digest(self) -> str:
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing: strict about unknown and missing fields, and about types.
+
+
+class _Reader:
+    """Pulls typed fields out of nested TOML tables, recording every problem."""
+
+    def __init__(self) -> None:
+        self.errors: list[str] = []
+
+    def table(self, data: dict, path: str, allowed: set[str]) -> dict:
+        if not isinstance(data, dict):
+            self.errors.append(f"{path}: expected a table, got {type(data).__name__}")
+            return {}
+        for key in sorted(set(data) - allowed):
+            self.errors.append(
+                f"{path + '.' if path else ''}{key}: unknown field (allowed: {', '.join(sorted(allowed))})"
+            )
+        return data
+
+    def number(self, data: dict, path: str, key: str) -> float:
+        full = f"{path}.{key}" if path else key
+        if key not in data:
+            self.errors.append(f"{full}: missing required field")
+            return math.nan
+        v = data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.errors.append(f"{full} = {v!r}: must be a number")
+            return math.nan
+        v = float(v)
+        if not math.isfinite(v):
+            self.errors.append(f"{full} = {v!r}: must be finite")
+        return v
+
+    def integer(self, data: dict, path: str, key: str) -> int:
+        full = f"{path}.{key}"
+        v = data.get(key)
+        if key not in data:
+            self.errors.append(f"{full}: missing required field")
+            return 1
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.errors.append(f"{full} = {v!r}: must be an integer")
+            return 1
+        return v
+
+    def string(self, data: dict, path: str, key: str, choices: tuple[str, ...]) -> str:
+        full = f"{path}.{key}"
+        v = data.get(key)
+        if key not in data:
+            self.errors.append(f"{full}: missing required field")
+            return choices[0]
+        if v not in choices:
+            self.errors.append(f"{full} = {v!r}: must be one of {', '.join(choices)}")
+            return choices[0]
+        return v
+
+    def vector(self, data: dict, path: str, key: str, length: int | None) -> tuple[float, ...]:
+        full = f"{path}.{key}"
+        if key not in data:
+            self.errors.append(f"{full}: missing required field")
+            return tuple([math.nan] * (length or 1))
+        v = data[key]
+        if not isinstance(v, list) or any(
+            isinstance(e, bool) or not isinstance(e, (int, float)) for e in v
+        ):
+            self.errors.append(f"{full} = {v!r}: must be a list of numbers")
+            return tuple([math.nan] * (length or 1))
+        if length is not None and len(v) != length:
+            self.errors.append(f"{full} = {v!r}: must have exactly {length} entries")
+            return tuple([math.nan] * length)
+        if length is None and not v:
+            self.errors.append(f"{full}: must not be empty")
+        out = tuple(float(e) for e in v)
+        if not all(math.isfinite(e) for e in out):
+            self.errors.append(f"{full} = {v!r}: every entry must be finite")
+        return out
+
+
+def _parse(raw: dict, rd: _Reader, name: str) -> Config:
+    top = rd.table(
+        raw,
+        "",
+        {"plant", "controller", "constraints", "rbf", "reference", "initial", "simulation"},
+    )
+    for section in ("plant", "controller", "constraints", "rbf", "reference", "initial", "simulation"):
+        if section not in top:
+            rd.errors.append(f"{section}: missing required table")
+
+    p = rd.table(
+        top.get("plant", {}),
+        "plant",
+        {"J", "Dm", "Ct", "kt", "B", "beta_e", "Vt", "Ps", "friction", "leakage", "disturbance"},
+    )
+    fr = rd.table(
+        p.get("friction", {}),
+        "plant.friction",
+        {"coulomb", "static", "stribeck_velocity", "smoothing_velocity"},
+    )
+    lk = rd.table(p.get("leakage", {}), "plant.leakage", {"quadratic"})
+    di = rd.table(
+        p.get("disturbance", {}),
+        "plant.disturbance",
+        {"torque_amplitude", "torque_omega", "flow_amplitude", "flow_omega"},
+    )
+    plant = Plant(
+        **{k: rd.number(p, "plant", k) for k in ("J", "Dm", "Ct", "kt", "B", "beta_e", "Vt", "Ps")},
+        friction=Friction(**{f.name: rd.number(fr, "plant.friction", f.name) for f in fields(Friction)}),
+        leakage=Leakage(quadratic=rd.number(lk, "plant.leakage", "quadratic")),
+        disturbance=Disturbance(
+            **{f.name: rd.number(di, "plant.disturbance", f.name) for f in fields(Disturbance)}
+        ),
+    )
+
+    c = rd.table(
+        top.get("controller", {}),
+        "controller",
+        {"barrier", "c", "sigma_inv", "tau", "kb", "Ts", "u_max"},
+    )
+    sigma_inv = rd.vector(c, "controller", "sigma_inv", 2)
+    controller = Controller(
+        barrier=rd.string(c, "controller", "barrier", BARRIERS),
+        c=rd.vector(c, "controller", "c", 3),
+        sigma=tuple(1.0 / s if s > 0 else math.nan for s in sigma_inv),
+        tau=rd.vector(c, "controller", "tau", 2),
+        kb=rd.vector(c, "controller", "kb", 3),
+        Ts=rd.number(c, "controller", "Ts"),
+        u_max=rd.number(c, "controller", "u_max"),
+    )
+    for i, s in enumerate(sigma_inv):
+        if not s > 0:
+            rd.errors.append(f"controller.sigma_inv[{i}] = {s!r}: must be > 0")
+
+    k = rd.table(top.get("constraints", {}), "constraints", {"kc"})
+    kc = rd.vector(k, "constraints", "kc", 3)
+
+    r = rd.table(top.get("rbf", {}), "rbf", {"s1", "s2"})
+    r1 = rd.table(r.get("s1", {}), "rbf.s1", {"centres", "width"})
+    r2 = rd.table(r.get("s2", {}), "rbf.s2", {"centres", "widths"})
+    rbf1 = Rbf1(centres=rd.vector(r1, "rbf.s1", "centres", None), width=rd.number(r1, "rbf.s1", "width"))
+    raw_c2 = r2.get("centres")
+    if not isinstance(raw_c2, list) or not raw_c2 or any(
+        not isinstance(e, list) or len(e) != 2 for e in raw_c2
+    ):
+        rd.errors.append(f"rbf.s2.centres = {raw_c2!r}: must be a non-empty list of [x2, x3] pairs")
+        centres2: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
+    else:
+        centres2 = tuple(
+            rd.vector({"c": e}, f"rbf.s2.centres[{j}]", "c", 2) for j, e in enumerate(raw_c2)
+        )
+    rbf2 = Rbf2(centres=centres2, widths=rd.vector(r2, "rbf.s2", "widths", 2))
+
+    ref = rd.table(top.get("reference", {}), "reference", {"terms"})
+    terms = []
+    raw_terms = ref.get("terms")
+    if not isinstance(raw_terms, list) or not raw_terms:
+        rd.errors.append(f"reference.terms = {raw_terms!r}: must be a non-empty array of tables")
+    else:
+        for j, t in enumerate(raw_terms):
+            path = f"reference.terms[{j}]"
+            t = rd.table(t, path, {"amplitude", "omega", "phase"})
+            terms.append(ReferenceTerm(**{f.name: rd.number(t, path, f.name) for f in fields(ReferenceTerm)}))
+    reference = Reference(terms=tuple(terms))
+
+    ini = rd.table(top.get("initial", {}), "initial", {"x", "W1", "W2"})
+    initial = Initial(
+        x=rd.vector(ini, "initial", "x", 3),
+        W1=rd.vector(ini, "initial", "W1", len(rbf1.centres)),
+        W2=rd.vector(ini, "initial", "W2", len(rbf2.centres)),
+    )
+    s = rd.table(top.get("simulation", {}), "simulation", {"duration", "substeps"})
+    simulation = Simulation(
+        duration=rd.number(s, "simulation", "duration"),
+        substeps=rd.integer(s, "simulation", "substeps"),
+    )
+    return Config(name, plant, controller, kc, rbf1, rbf2, reference, initial, simulation)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rules that need the whole configuration.
+
+
+def _check(cfg: Config, errors: list[str]) -> None:
+    def positive(path: str, v: float) -> None:
+        if not v > 0:
+            errors.append(f"{path} = {v!r}: must be > 0")
+
+    def non_negative(path: str, v: float) -> None:
+        if not v >= 0:
+            errors.append(f"{path} = {v!r}: must be >= 0")
+
+    pl = cfg.plant
+    for k in ("J", "Dm", "Ct", "kt", "B", "beta_e", "Vt", "Ps"):
+        positive(f"plant.{k}", getattr(pl, k))
+    for f in fields(Friction):
+        (positive if f.name.endswith("velocity") else non_negative)(
+            f"plant.friction.{f.name}", getattr(pl.friction, f.name)
+        )
+    non_negative("plant.leakage.quadratic", pl.leakage.quadratic)
+    for f in fields(Disturbance):
+        non_negative(f"plant.disturbance.{f.name}", getattr(pl.disturbance, f.name))
+
+    ct = cfg.controller
+    for i, v in enumerate(ct.c):
+        positive(f"controller.c[{i}]", v)
+    for i, v in enumerate(ct.tau):
+        positive(f"controller.tau[{i}]", v)
+    for i, v in enumerate(ct.kb):
+        positive(f"controller.kb[{i}]", v)
+    positive("controller.Ts", ct.Ts)
+    non_negative("controller.u_max", ct.u_max)
+    for i, v in enumerate(cfg.kc):
+        positive(f"constraints.kc[{i}]", v)
+    positive("rbf.s1.width", cfg.rbf1.width)
+    for i, v in enumerate(cfg.rbf2.widths):
+        positive(f"rbf.s2.widths[{i}]", v)
+    for j, t in enumerate(cfg.reference.terms):
+        non_negative(f"reference.terms[{j}].omega", t.omega)
+    positive("simulation.duration", cfg.simulation.duration)
+    if cfg.simulation.substeps < 1:
+        errors.append(f"simulation.substeps = {cfg.simulation.substeps}: must be >= 1")
+
+    # Assumption 1: |y_d| <= A0 < kc1. A0 is the sup-bound sum|a_k|.
+    a0 = cfg.reference.bounds[0]
+    if not a0 < cfg.kc[0]:
+        errors.append(
+            f"constraints.kc[0] = {cfg.kc[0]!r}: Assumption 1 needs A0 = max|y_d| = {a0!r} < kc1"
+        )
+    # Theorem 1's proof sets kc1 = kb1 + A0: a wider kb1 lets x1 leave its bound.
+    if cfg.controller.barrier == "log" and not ct.kb[0] + a0 <= cfg.kc[0] * (1 + 1e-12):
+        errors.append(
+            f"controller.kb[0] = {ct.kb[0]!r}: kb1 + A0 = {ct.kb[0] + a0!r} must be <= kc1 = {cfg.kc[0]!r}"
+            " (the proof of Theorem 1 takes kc1 = kb1 + A0)"
+        )
+    # (9): g(x3,u) needs Ps - sign(u)*J*x3/Dm > 0 for both signs, i.e. |x3| < Dm*Ps/J.
+    x3s = pl.x3_of_supply
+    if not cfg.kc[2] < x3s:
+        errors.append(
+            f"constraints.kc[2] = {cfg.kc[2]!r}: the load pressure J*kc3/Dm = "
+            f"{pl.J * cfg.kc[2] / pl.Dm:.6g} Pa must stay below the supply Ps = {pl.Ps:.6g} Pa "
+            f"(kc3 < Dm*Ps/J = {x3s:.6g}), else g(x3,u) in (9) is undefined"
+        )
+    x0 = cfg.initial.x
+    for i in range(3):
+        if not abs(x0[i]) < cfg.kc[i]:
+            errors.append(f"initial.x[{i}] = {x0[i]!r}: must satisfy |x{i + 1}(0)| < kc{i + 1} = {cfg.kc[i]!r}")
+    if not abs(x0[2]) < x3s:
+        errors.append(
+            f"initial.x[2] = {x0[2]!r}: load pressure J*x3/Dm = {pl.J * x0[2] / pl.Dm:.6g} Pa"
+            f" is not inside the supply Ps = {pl.Ps:.6g} Pa"
+        )
+    # z(0) needs only finite design values; check it even when other rules failed, so a
+    # rejected scenario lists every reason at once.
+    if ct.barrier == "log" and all(v > 0 for v in ct.kb + ct.c) and all(
+        math.isfinite(v) for v in x0 + cfg.initial.W1 + cfg.initial.W2
+    ):
+        from codegen.backstepping import initial_errors  # late: backstepping imports config
+
+        z0 = initial_errors(cfg)
+        for i in range(3):
+            if not abs(z0[i]) < ct.kb[i]:
+                errors.append(
+                    f"initial.x: z{i + 1}(0) = {z0[i]!r} is outside its barrier: "
+                    f"|z{i + 1}(0)| must be < kb{i + 1} = controller.kb[{i}] = {ct.kb[i]!r}"
+                )
+
+
+def load(path: str | Path) -> Config:
+    """Read and validate a scenario file.
+
+    Raises
+    ------
+    ConfigError
+        Listing every broken rule (a subclass of ``ValueError``); also for unreadable or
+        malformed TOML.
+    """
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ConfigError(str(path), [f"cannot read file: {e.strerror}"]) from e
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(str(path), [f"malformed TOML: {e}"]) from e
+    return from_dict(raw, name=path.stem, source=str(path))
+
+
+def from_dict(raw: dict, name: str = "config", source: str = "<dict>") -> Config:
+    """Validate an already-parsed TOML document (see :func:`load`)."""
+    rd = _Reader()
+    cfg = _parse(raw, rd, name)
+    if not rd.errors:
+        _check(cfg, rd.errors)
+    if rd.errors:
+        raise ConfigError(source, rd.errors)
+    return cfg
