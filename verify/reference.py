@@ -36,7 +36,7 @@ import sympy as sp
 
 from codegen.config import BARRIERS, Config
 
-# Names of the numeric parameters the lambdified controller takes after the signals, in order.
+# Names of the gain and plant parameters, in the order the lambdified functions take them.
 _GAIN_NAMES = ("c1", "c2", "c3", "kb1", "kb2", "kb3", "sigma1", "sigma2", "tau1", "tau2")
 _PLANT_NAMES = ("J", "Dm", "beta_e", "Vt", "kt", "Ps")
 
@@ -78,7 +78,8 @@ def _controller_expressions(r1: int, r2: int, barrier: str):
     -------
     args : list of sympy.Symbol
         x1, x2, x3, y_d, y_d', y_d'', y_d''', W1_0.., W2_0.., then the gains (``_GAIN_NAMES``),
-        the plant nominals (``_PLANT_NAMES``), the RBF centres o_j, a_j, b_j and widths w, w2, w3.
+        the RBF centres o_j, a_j, b_j and the widths w, w2, w3. The plant nominals enter only
+        through g, see ``_valve_gain_expression``.
     outputs : list of sympy.Expr
         ``_SCALAR_OUTPUTS`` followed by dW1_0.. and dW2_0...
     """
@@ -87,7 +88,6 @@ def _controller_expressions(r1: int, r2: int, barrier: str):
     W1 = list(sp.symbols(f"W1_0:{r1}", real=True))
     W2 = list(sp.symbols(f"W2_0:{r2}", real=True))
     c1, c2, c3, kb1, kb2, kb3, sigma1, sigma2, tau1, tau2 = sp.symbols(_GAIN_NAMES, positive=True)
-    J, Dm, beta_e, Vt, kt, Ps = sp.symbols(_PLANT_NAMES, positive=True)
     o = sp.symbols(f"o_0:{r1}", real=True)
     a = sp.symbols(f"a_0:{r2}", real=True)
     b = sp.symbols(f"b_0:{r2}", real=True)
@@ -132,7 +132,6 @@ def _controller_expressions(r1: int, r2: int, barrier: str):
     args = [
         x1, x2, x3, yd0, yd1, yd2, yd3, *W1, *W2,
         c1, c2, c3, kb1, kb2, kb3, sigma1, sigma2, tau1, tau2,
-        J, Dm, beta_e, Vt, kt, Ps,
         *o, *a, *b, w, w2, w3,
     ]  # fmt: skip
     outputs = [z1, z2, z3, alpha1, alpha2, Xi, dalpha2_dx2, v, *dW1, *dW2]
@@ -168,10 +167,9 @@ def _valve_gain_lambdified():
 
 def _parameter_values(cfg: Config) -> list[float]:
     """The numbers for the parameter symbols of ``_controller_expressions``, in its order."""
-    ct, pl = cfg.controller, cfg.plant
+    ct = cfg.controller
     return [
         *ct.c, *ct.kb, *ct.sigma, *ct.tau,
-        *(getattr(pl, k) for k in _PLANT_NAMES),
         *cfg.rbf1.centres,
         *(a for a, _ in cfg.rbf2.centres),
         *(b for _, b in cfg.rbf2.centres),

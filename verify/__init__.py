@@ -1,0 +1,1 @@
+"""Verification of the generated C: cffi build, independent reference, closed-loop simulation."""

@@ -1,0 +1,121 @@
+"""Build generated/ (plus the C simulator) into a cffi extension outside the source tree.
+
+The extension is cached by a hash of everything that goes into it (sources, declarations,
+flags, cffi and Python versions); its module name carries the hash, so two different builds
+can be loaded into one process. A failed compile raises :class:`BuildError` with the
+compiler's stderr.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import cffi
+
+CSRC = Path(__file__).with_name("csrc")
+HEADERS = ("ehs_ctrl.h", "ehs_ctrl_f32.h", "ehs_ctrl_quad.h", "ehs_plant.h")
+SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c")
+CFLAGS = ("-std=c99", "-O2")
+
+
+class BuildError(RuntimeError):
+    """The C did not compile; the message carries the compiler's stderr."""
+
+
+def default_cache() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "ehs-blf-codegen"
+
+
+def compiler() -> str:
+    cc = os.environ.get("CC") or (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(cc) is None:
+        raise BuildError(f"C compiler {cc!r} not found (set CC)")
+    return cc
+
+
+def _run(cmd: list[str], what: str) -> None:
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"{what} failed ({' '.join(cmd)}):\n{proc.stderr}")
+
+
+def declarations(generated: Path) -> str:
+    """cffi cdef text: the public headers run through the preprocessor (no #-lines left)."""
+    umbrella = "".join(f'#include "{n}"\n' for n in (*HEADERS, "ehs_sim.h"))
+    proc = subprocess.run(
+        [compiler(), "-E", "-P", "-I", str(generated), "-I", str(CSRC), "-"],
+        input=umbrella, capture_output=True, text=True,
+    )
+    if proc.returncode != 0:
+        raise BuildError(f"preprocessing the headers failed:\n{proc.stderr}")
+    return proc.stdout
+
+
+def _fingerprint(generated: Path, cdef: str) -> str:
+    h = hashlib.sha256()
+    for path in sorted([*(generated / n for n in (*HEADERS, *SOURCES)), *CSRC.glob("*")]):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    h.update(cdef.encode())
+    h.update(repr((CFLAGS, cffi.__version__, sys.version, compiler())).encode())
+    return h.hexdigest()[:16]
+
+
+def build(generated: str | Path = "generated", cache: str | Path | None = None):
+    """Compile and load the extension; returns ``(ffi, lib)``.
+
+    Parameters
+    ----------
+    generated : path
+        Folder holding the generated C (default ``generated/``).
+    cache : path, optional
+        Folder for build products (default ``$XDG_CACHE_HOME/ehs-blf-codegen``). Tests pass a
+        pytest temporary folder.
+    """
+    generated = Path(generated).resolve()
+    missing = [n for n in (*HEADERS, *SOURCES) if not (generated / n).is_file()]
+    if missing:
+        raise BuildError(f"{generated}: missing {', '.join(missing)}; run `make generate`")
+    cdef = declarations(generated)
+    tag = _fingerprint(generated, cdef)
+    name = f"_ehs_{tag}"
+    out = Path(cache or default_cache()) / name
+    so = next(out.glob(f"{name}*.so"), None) if out.is_dir() else None
+    if so is None:
+        out.mkdir(parents=True, exist_ok=True)
+        sources = [*(generated / n for n in SOURCES), CSRC / "ehs_sim.c"]
+        for src in sources:  # compile once on our own to report the compiler's own words
+            _run([compiler(), *CFLAGS, "-Wall", "-I", str(generated), "-I", str(CSRC),
+                  "-c", str(src), "-o", os.devnull], f"compiling {src.name}")  # fmt: skip
+        ffi = cffi.FFI()
+        ffi.cdef(cdef)
+        ffi.set_source(
+            name,
+            '#include "ehs_ctrl.h"\n#include "ehs_ctrl_f32.h"\n#include "ehs_ctrl_quad.h"\n'
+            '#include "ehs_plant.h"\n#include "ehs_sim.h"\n',
+            sources=[str(s) for s in sources],
+            include_dirs=[str(generated), str(CSRC)],
+            extra_compile_args=list(CFLAGS),
+            libraries=["m"],
+        )
+        try:
+            so = Path(ffi.compile(tmpdir=str(out), verbose=False))
+        except Exception as e:  # cffi wraps distutils' errors in its own types
+            raise BuildError(f"cffi build of {name} failed: {e}") from e
+    spec = importlib.util.spec_from_file_location(
+        name, so, loader=importlib.machinery.ExtensionFileLoader(name, str(so))
+    )
+    module = sys.modules.get(name)
+    if module is None:
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[name] = module
+    return module.ffi, module.lib

@@ -1,0 +1,27 @@
+#include "ehs_sim.h"
+#include "ehs_plant.h"
+
+#define SIM_FN ehs_sim_run
+#define SIM_CTRL_T ehs_ctrl_t
+#define SIM_INPUT_T ehs_ctrl_input_t
+#define SIM_OUTPUT_T ehs_ctrl_output_t
+#define SIM_STEP ehs_ctrl_step
+#define SIM_N1 EHS_CTRL_N1
+#define SIM_N2 EHS_CTRL_N2
+#include "ehs_sim_impl.h"
+#undef SIM_FN
+#undef SIM_CTRL_T
+#undef SIM_INPUT_T
+#undef SIM_OUTPUT_T
+#undef SIM_STEP
+#undef SIM_N1
+#undef SIM_N2
+
+#define SIM_FN ehs_sim_run_quad
+#define SIM_CTRL_T ehs_ctrl_quad_t
+#define SIM_INPUT_T ehs_ctrl_quad_input_t
+#define SIM_OUTPUT_T ehs_ctrl_quad_output_t
+#define SIM_STEP ehs_ctrl_quad_step
+#define SIM_N1 EHS_CTRL_QUAD_N1
+#define SIM_N2 EHS_CTRL_QUAD_N2
+#include "ehs_sim_impl.h"

@@ -1,0 +1,40 @@
+/* Body of one simulator, instantiated in ehs_sim.c once per controller build through the
+ * SIM_* macros, so the log-barrier and the comparison controller share one loop. */
+long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, double t0, long n, int substeps,
+            double *log)
+{
+    const double Ts = c->p.Ts, h = Ts / substeps;
+    const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
+    long k, faults = 0;
+    int s, i;
+    for (k = 0; k < n; ++k) {
+        double t = t0 + (double)k * Ts, *row = log + k * width;
+        SIM_INPUT_T in;
+        SIM_OUTPUT_T out;
+        int status;
+        ehs_reference(t, in.yd);
+        for (i = 0; i < 3; ++i) in.x[i] = x[i];
+        for (i = 0; i < SIM_N1; ++i) row[13 + i] = c->W1[i];
+        for (i = 0; i < SIM_N2; ++i) row[13 + SIM_N1 + i] = c->W2[i];
+        status = SIM_STEP(c, &in, &out);
+        if (status < 0) ++faults;
+        row[0] = t;
+        for (i = 0; i < 3; ++i) row[1 + i] = x[i];
+        for (i = 0; i < 4; ++i) row[4 + i] = in.yd[i];
+        row[8] = out.u;
+        for (i = 0; i < 3; ++i) row[9 + i] = out.z[i];
+        row[12] = status;
+        for (s = 0; s < substeps; ++s) {  /* RK4, u held over the sample */
+            double k1[3], k2[3], k3[3], k4[3], xs[3], ts = t + s * h;
+            ehs_plant_rhs(x, out.u, ts, pp, k1);
+            for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+            ehs_plant_rhs(xs, out.u, ts + 0.5 * h, pp, k2);
+            for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
+            ehs_plant_rhs(xs, out.u, ts + 0.5 * h, pp, k3);
+            for (i = 0; i < 3; ++i) xs[i] = x[i] + h * k3[i];
+            ehs_plant_rhs(xs, out.u, ts + h, pp, k4);
+            for (i = 0; i < 3; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    return faults;
+}

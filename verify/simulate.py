@@ -1,0 +1,92 @@
+"""Closed-loop simulation in C (controller at Ts, zero-order hold, RK4 plant), one call per run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from codegen.config import Config
+from codegen.plant import param_values
+
+# Controller builds the simulator can drive: barrier -> (C prefix, simulator function).
+BUILDS = {"log": ("ehs_ctrl_", "ehs_sim_run"), "quadratic": ("ehs_ctrl_quad_", "ehs_sim_run_quad")}
+
+
+def fill_params(ffi, prefix: str, cfg: Config):
+    """A new ``<prefix>params_t`` holding the config's controller (not the compiled defaults)."""
+    ct, pl = cfg.controller, cfg.plant
+    p = ffi.new(f"{prefix}params_t *")
+    p.c, p.kb, p.sigma, p.tau = list(ct.c), list(ct.kb), list(ct.sigma), list(ct.tau)
+    p.Ts, p.u_max = ct.Ts, ct.u_max
+    p.W1_0, p.W2_0 = list(cfg.initial.W1), list(cfg.initial.W2)
+    for name in ("J", "Dm", "beta_e", "Vt", "kt", "Ps"):
+        setattr(p, name, getattr(pl, name))
+    return p
+
+
+def new_controller(ffi, lib, cfg: Config, barrier: str = "log"):
+    """An initialised controller instance of the given build; raises ValueError if init fails."""
+    prefix, _ = BUILDS[barrier]
+    c = ffi.new(f"{prefix}t *")
+    status = getattr(lib, f"{prefix}init")(c, fill_params(ffi, prefix, cfg))
+    if status != 0:
+        raise ValueError(f"{prefix}init rejected the parameters of {cfg.name}: status {status}")
+    return c
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One run, sampled at the controller's instants (values before each step)."""
+
+    t: np.ndarray  # (n,) [s]
+    x: np.ndarray  # (n, 3) plant state
+    yd: np.ndarray  # (n, 4) reference and derivatives
+    u: np.ndarray  # (n,) applied valve voltage [V]
+    z: np.ndarray  # (n, 3) errors
+    status: np.ndarray  # (n,) int controller return codes
+    W1: np.ndarray  # (n, r1) weights before the step
+    W2: np.ndarray  # (n, r2)
+    x_end: np.ndarray  # (3,) state after the last sample
+    faults: int  # samples with an error status
+
+    def ratios(self, kc, kb) -> tuple[np.ndarray, np.ndarray]:
+        """max_t |x_i|/kc_i and max_t |z_i|/kb_i, each shape (3,)."""
+        return np.abs(self.x).max(axis=0) / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(kb)
+
+
+def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float | None = None,
+                controller=None, x0=None, t0: float = 0.0, plant=None) -> Trajectory:  # fmt: skip
+    """Run the C closed loop for ``duration`` seconds (default: the config's).
+
+    Parameters
+    ----------
+    controller : cdata, optional
+        An initialised instance to continue from (its weights carry over); default a new one.
+    x0 : array (3,), optional
+        Initial plant state; default the config's.
+    plant : sequence (EHS_PLANT_NP,), optional
+        True-plant parameters; default the config's plant.
+    """
+    if barrier not in BUILDS:
+        raise ValueError(f"barrier = {barrier!r}: must be one of {', '.join(BUILDS)}")
+    prefix, fn = BUILDS[barrier]
+    duration = cfg.simulation.duration if duration is None else duration
+    n = int(round(duration / cfg.controller.Ts))
+    if n < 1:
+        raise ValueError(f"duration = {duration!r}: shorter than one sample Ts = {cfg.controller.Ts}")
+    c = controller if controller is not None else new_controller(ffi, lib, cfg, barrier)
+    r1, r2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
+    width = 13 + r1 + r2
+    log = np.empty((n, width))
+    x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
+    pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
+    faults = getattr(lib, fn)(
+        c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x), float(t0), n,
+        cfg.simulation.substeps, ffi.from_buffer("double[]", log),
+    )  # fmt: skip
+    return Trajectory(
+        t=log[:, 0], x=log[:, 1:4], yd=log[:, 4:8], u=log[:, 8], z=log[:, 9:12],
+        status=log[:, 12].astype(int), W1=log[:, 13:13 + r1], W2=log[:, 13 + r1:],
+        x_end=x, faults=int(faults),
+    )  # fmt: skip
