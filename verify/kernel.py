@@ -1,0 +1,62 @@
+"""Evaluate the compiled controller, the CasADi Function and the reference at the same points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from codegen.backstepping import derive, kernel_params
+from codegen.config import Config
+from verify import reference
+from verify.points import Points
+from verify.simulate import fill_params
+
+OUTPUTS = ("u", "z", "dW1", "dW2")
+
+
+def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.ndarray]:
+    """One ``step`` per point from the point's weights; also returns each step's status.
+
+    The instance runs with Ts = 1 s so that the weight change of one step *is* dW/dt (the law
+    does not depend on Ts); every other parameter is the config's.
+    """
+    p = fill_params(ffi, prefix, cfg)
+    p.Ts = 1.0
+    c = ffi.new(f"{prefix}t *")
+    if getattr(lib, f"{prefix}init")(c, p) != 0:
+        raise ValueError(f"{prefix}init rejected the parameters of {cfg.name}")
+    step = getattr(lib, f"{prefix}step")
+    inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
+    n, r1, r2 = len(pts), pts.W1.shape[1], pts.W2.shape[1]
+    res = {"u": np.empty(n), "z": np.empty((n, 3)), "dW1": np.empty((n, r1)),
+           "dW2": np.empty((n, r2)), "status": np.empty(n, dtype=int)}  # fmt: skip
+    for k in range(n):
+        inp.x, inp.yd = list(pts.x[k]), list(pts.yd[k])
+        c.W1, c.W2 = list(pts.W1[k]), list(pts.W2[k])
+        res["status"][k] = step(c, inp, out)
+        res["u"][k] = out.u
+        res["z"][k] = list(out.z)
+        res["dW1"][k] = np.array(list(c.W1)) - pts.W1[k]
+        res["dW2"][k] = np.array(list(c.W2)) - pts.W2[k]
+    return res
+
+
+def evaluate_casadi(cfg: Config, pts: Points, barrier: str = "log") -> dict[str, np.ndarray]:
+    """The CasADi Function the C was printed from, evaluated by CasADi (mapped over points)."""
+    f = derive(cfg, barrier).function().map(len(pts))
+    u, z, dW1, dW2 = f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, np.asarray(kernel_params(cfg)))
+    return {"u": np.asarray(u).ravel(), "z": np.asarray(z).T, "dW1": np.asarray(dW1).T,
+            "dW2": np.asarray(dW2).T}  # fmt: skip
+
+
+def evaluate_reference(cfg: Config, pts: Points, barrier: str = "log") -> dict[str, np.ndarray]:
+    """The independent SymPy-derived reference."""
+    r = reference.controller(cfg, pts.x, pts.yd, pts.W1, pts.W2, barrier)
+    return {k: r[k] for k in OUTPUTS}
+
+
+def as_float32(pts: Points) -> Points:
+    """The points rounded to float, so a float-vs-double comparison sees only the build's error."""
+    return Points(*(np.asarray(a, dtype=np.float32).astype(float) for a in (pts.x, pts.yd, pts.W1, pts.W2)))
+
+
+__all__ = ["OUTPUTS", "evaluate_c", "evaluate_casadi", "evaluate_reference", "as_float32"]

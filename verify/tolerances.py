@@ -1,0 +1,38 @@
+"""Every numerical tolerance of the verification, in one place, each with the reason for its size.
+
+Errors are measured normwise per output: max_k |a_k - b_k| / max_k |b_k| over all sampled
+points, so a value that crosses zero does not turn a tiny absolute difference into a huge
+relative one, while the error is still judged against the size the output really takes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# C (double) vs the CasADi Function. The printed kernel performs CasADi's own instruction list
+# in CasADi's order, so only libm's exp/sqrt (last-bit differences) and the compiler separate
+# them; a few ulps, amplified by the cancellation in z3 = x3 - alpha2.
+C_VS_CASADI = 1e-12
+
+# C (double) vs the SymPy-derived numpy reference. Same mathematics, different formulas: the
+# rounding of two different evaluation orders is amplified by cancellation (z3 = x3 - alpha2,
+# both ~1e3 rad/s^2) and by 1/(kb^2 - z^2) near the barrier (points go to 0.95 kb, a factor
+# ~10). `make verify` measures it (below 1e-15 with gcc 12 and glibc); the bound leaves three
+# orders of magnitude for other compilers and libms.
+C_VS_REFERENCE = 1e-12
+
+# Float build vs double build. float's unit roundoff is 6e-8; the same amplification as above
+# (cancellation in z3 = x3 - alpha2, and barrier terms at 0.95 kb) takes it to the 1e-5 range
+# normwise (`make verify` prints the measured value); the bound allows another factor 10.
+F32_VS_DOUBLE = 1e-4
+
+# Sampled points stay this far inside each barrier: |z_i| <= BARRIER_FILL * kb_i.
+BARRIER_FILL = 0.95
+
+
+def normwise_error(a, b) -> float:
+    """max|a - b| / max|b| over every entry (0 if b is all zero and a equals it)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = np.max(np.abs(b))
+    diff = np.max(np.abs(a - b))
+    return float(diff / scale) if scale > 0 else float(diff)
