@@ -392,6 +392,12 @@ def _check(cfg: Config, errors: list[str]) -> None:
             f"controller.kb[0] = {ct.kb[0]!r}: kb1 + A0 = {ct.kb[0] + a0!r} must be <= kc1 = {cfg.kc[0]!r}"
             " (the proof of Theorem 1 takes kc1 = kb1 + A0)"
         )
+    x0 = cfg.initial.x
+    for i in range(3):
+        if not abs(x0[i]) < cfg.kc[i]:
+            errors.append(f"initial.x[{i}] = {x0[i]!r}: must satisfy |x{i + 1}(0)| < kc{i + 1} = {cfg.kc[i]!r}")
+    if not all(getattr(pl, k) > 0 for k in ("J", "Dm", "kt", "beta_e", "Vt", "Ps")):
+        return  # the rules below divide by the plant's values; their own errors are listed
     # (9): g(x3,u) needs Ps - sign(u)*J*x3/Dm > 0 for both signs, i.e. |x3| < Dm*Ps/J.
     x3s = pl.x3_of_supply
     if not cfg.kc[2] < x3s:
@@ -400,10 +406,6 @@ def _check(cfg: Config, errors: list[str]) -> None:
             f"{pl.J * cfg.kc[2] / pl.Dm:.6g} Pa must stay below the supply Ps = {pl.Ps:.6g} Pa "
             f"(kc3 < Dm*Ps/J = {x3s:.6g}), else g(x3,u) in (9) is undefined"
         )
-    x0 = cfg.initial.x
-    for i in range(3):
-        if not abs(x0[i]) < cfg.kc[i]:
-            errors.append(f"initial.x[{i}] = {x0[i]!r}: must satisfy |x{i + 1}(0)| < kc{i + 1} = {cfg.kc[i]!r}")
     if not abs(x0[2]) < x3s:
         errors.append(
             f"initial.x[2] = {x0[2]!r}: load pressure J*x3/Dm = {pl.J * x0[2] / pl.Dm:.6g} Pa"
@@ -411,7 +413,7 @@ def _check(cfg: Config, errors: list[str]) -> None:
         )
     # z(0) needs only finite design values; check it even when other rules failed, so a
     # rejected scenario lists every reason at once.
-    if ct.barrier == "log" and all(v > 0 for v in ct.kb + ct.c) and all(
+    if ct.barrier == "log" and all(v > 0 for v in ct.kb + ct.c + ct.sigma) and all(
         math.isfinite(v) for v in x0 + cfg.initial.W1 + cfg.initial.W2
     ):
         from codegen.backstepping import initial_errors  # late: backstepping imports config

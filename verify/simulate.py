@@ -56,7 +56,7 @@ class Trajectory:
 
 
 def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float | None = None,
-                controller=None, x0=None, t0: float = 0.0, plant=None) -> Trajectory:  # fmt: skip
+                controller=None, x0=None, start: int = 0, plant=None) -> Trajectory:  # fmt: skip
     """Run the C closed loop for ``duration`` seconds (default: the config's).
 
     Parameters
@@ -65,6 +65,8 @@ def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float 
         An initialised instance to continue from (its weights carry over); default a new one.
     x0 : array (3,), optional
         Initial plant state; default the config's.
+    start : int
+        Index of the first sample (time start*Ts), to continue an earlier run exactly.
     plant : sequence (EHS_PLANT_NP,), optional
         True-plant parameters; default the config's plant.
     """
@@ -82,7 +84,7 @@ def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float 
     x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
     faults = getattr(lib, fn)(
-        c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x), float(t0), n,
+        c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x), int(start), n,
         cfg.simulation.substeps, ffi.from_buffer("double[]", log),
     )  # fmt: skip
     return Trajectory(

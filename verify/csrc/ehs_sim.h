@@ -4,7 +4,7 @@
  * c:   in/out, an initialised controller instance (its weights advance; pass it again to
  *      continue a run)
  * pp:  in, EHS_PLANT_NP plant parameters (ehs_plant.h)
- * x:   in/out, 3: plant state at t0; on return the state at t0 + n*Ts
+ * x:   in/out, 3: plant state at sample k0 (t = k0*Ts); on return the state at (k0 + n)*Ts
  * log: out, n rows of EHS_SIM_LOG_WIDTH(N1, N2) doubles, one per sample, taken *before* the
  *      sample's step: t, x[3], yd[4], u (applied), z[3], status, W1[N1], W2[N2]
  * Returns the number of samples whose status was an error (< 0); on error u = 0 is applied. */
@@ -16,9 +16,9 @@
 
 #define EHS_SIM_LOG_WIDTH(n1, n2) (13 + (n1) + (n2))
 
-long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, double t0, long n, int substeps,
+long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n, int substeps,
                  double *log);
-long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, double t0, long n,
+long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, long n,
                       int substeps, double *log);
 
 #endif

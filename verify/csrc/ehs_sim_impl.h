@@ -1,6 +1,6 @@
 /* Body of one simulator, instantiated in ehs_sim.c once per controller build through the
  * SIM_* macros, so the log-barrier and the comparison controller share one loop. */
-long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, double t0, long n, int substeps,
+long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
             double *log)
 {
     const double Ts = c->p.Ts, h = Ts / substeps;
@@ -8,7 +8,7 @@ long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, double t0, long n, int s
     long k, faults = 0;
     int s, i;
     for (k = 0; k < n; ++k) {
-        double t = t0 + (double)k * Ts, *row = log + k * width;
+        double t = (double)(k0 + k) * Ts, *row = log + k * width;
         SIM_INPUT_T in;
         SIM_OUTPUT_T out;
         int status;

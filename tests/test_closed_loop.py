@@ -1,0 +1,84 @@
+"""The default scenario's 10 s sampled-data closed loop, simulated in C in one call."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from verify import simulate
+
+
+@pytest.fixture(scope="module")
+def run(cfg, clib):
+    ffi, lib = clib
+    return simulate.closed_loop(ffi, lib, cfg)
+
+
+def test_runs_the_whole_scenario_without_a_fault(cfg, run):
+    assert len(run.t) == round(cfg.simulation.duration / cfg.controller.Ts)
+    assert run.faults == 0
+    assert np.all(run.status == 0)
+    assert np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.u))
+
+
+def test_states_stay_inside_their_bounds(cfg, run):
+    rx, _ = run.ratios(cfg.kc, cfg.controller.kb)
+    assert np.all(rx < 1.0), rx
+
+
+def test_errors_stay_inside_their_barriers(cfg, run):
+    _, rz = run.ratios(cfg.kc, cfg.controller.kb)
+    assert np.all(rz < 1.0), rz
+
+
+def test_tracks_the_reference(cfg, run):
+    """After the first second, |z1| stays well inside kb1 (Theorem 1, property 2)."""
+    late = run.t > 1.0
+    assert np.abs(run.z[late, 0]).max() < 0.1 * cfg.controller.kb[0]
+
+
+def test_weights_stay_bounded(run):
+    assert np.all(np.isfinite(run.W1)) and np.all(np.isfinite(run.W2))
+    assert np.abs(run.W1).max() < 1e3 and np.abs(run.W2).max() < 1e3
+
+
+def test_two_half_runs_equal_one_full_run(cfg, clib):
+    ffi, lib = clib
+    full = simulate.closed_loop(ffi, lib, cfg, duration=0.2)
+    c = simulate.new_controller(ffi, lib, cfg)
+    first = simulate.closed_loop(ffi, lib, cfg, duration=0.1, controller=c)
+    n = len(first.t)
+    second = simulate.closed_loop(ffi, lib, cfg, duration=0.1, controller=c, x0=first.x_end,
+                                  start=n)  # fmt: skip
+    np.testing.assert_array_equal(second.x, full.x[n:])
+    np.testing.assert_array_equal(second.u, full.u[n:])
+    np.testing.assert_array_equal(second.W1, full.W1[n:])
+    np.testing.assert_array_equal(second.x_end, full.x_end)
+
+
+def test_simulator_plant_matches_reference_plant(cfg, clib):
+    """The generated C plant against the independent numpy plant at random states."""
+    from codegen.plant import param_values
+    from verify import reference
+
+    ffi, lib = clib
+    rng = np.random.default_rng(3)
+    pp = ffi.new("double[]", param_values(cfg.plant))
+    for _ in range(200):
+        x = rng.uniform(-1, 1, 3) * np.array(cfg.kc) * 1.4
+        u, t = rng.uniform(-5, 5), rng.uniform(0, 10)
+        out = ffi.new("double[3]")
+        lib.ehs_plant_rhs(ffi.new("double[3]", list(x)), u, t, pp, out)
+        np.testing.assert_allclose(list(out), reference.plant_rhs(cfg, x, u, t), rtol=1e-12,
+                                   atol=1e-9)  # fmt: skip
+
+
+def test_simulator_reference_matches_reference_signal(cfg, clib):
+    from verify import reference
+
+    ffi, lib = clib
+    for t in np.linspace(0, 10, 37):
+        yd = ffi.new("double[4]")
+        lib.ehs_reference(t, yd)
+        np.testing.assert_allclose(list(yd), reference.reference_signal(cfg, t), rtol=1e-13,
+                                   atol=1e-15)  # fmt: skip
