@@ -5,13 +5,14 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
 
-.PHONY: help generate check-generated test verify lint clean
+.PHONY: help generate check-generated test verify bench lint clean
 
 help:
 	@echo "make generate         write generated/ from $(CONFIG)"
 	@echo "make test             run the test suite (pytest)"
 	@echo "make verify           build the C, check it against references, print the table"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
+	@echo "make bench            print wall-time figures (no assertions)"
 	@echo "make lint             ruff"
 
 $(STAMP): pyproject.toml
@@ -30,6 +31,9 @@ test: $(STAMP)
 
 verify: $(STAMP)
 	$(VPY) -m verify --config $(CONFIG)
+
+bench: $(STAMP)
+	$(VPY) -m verify.bench --config $(CONFIG)
 
 lint: $(STAMP)
 	$(VPY) -m ruff check codegen verify tests

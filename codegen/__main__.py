@@ -15,8 +15,10 @@ DEFAULT_CONFIG = Path("configs/paper.toml")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
-    for name, text in (("generate", "write the C files"),
-                       ("check", "regenerate into a temporary folder; fail on any difference")):  # fmt: skip
+    for name, text in (
+        ("generate", "write the C files"),
+        ("check", "regenerate into a temporary folder; fail on any difference"),
+    ):
         p = sub.add_parser(name, help=text)
         p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
         p.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
@@ -30,9 +32,15 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         with tempfile.TemporaryDirectory() as tmp:
             emit.write(files, Path(tmp))
-            stale = [n for n in files if not (args.out / n).is_file()
-                     or (args.out / n).read_bytes() != (Path(tmp) / n).read_bytes()]  # fmt: skip
-            extra = sorted(p.name for p in args.out.glob("*") if p.is_file() and p.name not in files)
+            stale = [
+                n
+                for n in files
+                if not (args.out / n).is_file()
+                or (args.out / n).read_bytes() != (Path(tmp) / n).read_bytes()
+            ]
+            extra = sorted(
+                p.name for p in args.out.glob("*") if p.is_file() and p.name not in files
+            )
         for n in stale:
             print(f"{args.out / n}: differs from what {args.config} generates", file=sys.stderr)
         for n in extra:

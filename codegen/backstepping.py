@@ -41,11 +41,20 @@ from codegen.trajectory import N_DERIVATIVES, reference_function
 # Kernel parameter vector: what init() precomputes from the run-time parameters, so that the
 # step needs no division by a constant. Order is the C contract of the generated kernel.
 KERNEL_PARAM_NAMES = (
-    "c1", "c2", "c3", "kb1_sq", "kb2_sq", "kb3_sq", "sigma1_inv", "sigma2_inv", "tau1", "tau2",
-    "g0",       # 4 Dm beta_e kt / (J Vt): g(x3, u) = g0 sqrt(Ps - sign(u) J x3 / Dm)
+    "c1",
+    "c2",
+    "c3",
+    "kb1_sq",
+    "kb2_sq",
+    "kb3_sq",
+    "sigma1_inv",
+    "sigma2_inv",
+    "tau1",
+    "tau2",
+    "g0",  # 4 Dm beta_e kt / (J Vt): g(x3, u) = g0 sqrt(Ps - sign(u) J x3 / Dm)
     "Ps",
     "J_by_Dm",  # converts x3 to load pressure
-)  # fmt: skip
+)
 
 
 def kernel_params(cfg: Config) -> list[float]:
@@ -109,12 +118,22 @@ class Law:
         )
 
     def term_function(self, name: str) -> ca.Function:
-        """One named intermediate (e.g. "alpha2", "Xi", "dalpha2_dx2") as a Function of the inputs."""
-        return ca.Function(name, self.inputs, [self.terms[name]], ["x", "yd", "W1", "W2", "k"], [name])
+        """One named intermediate (e.g. "alpha2", "Xi", "dalpha2_dx2") as a Function."""
+        return ca.Function(
+            name, self.inputs, [self.terms[name]], ["x", "yd", "W1", "W2", "k"], [name]
+        )
 
 
-def _known_rate(alpha: ca.SX, x: ca.SX, n_states: int, yd: ca.SX, nets: list[Network],
-                laws: dict[str, ca.SX], label: str, terms: dict[str, ca.SX]) -> ca.SX:
+def _known_rate(
+    alpha: ca.SX,
+    x: ca.SX,
+    n_states: int,
+    yd: ca.SX,
+    nets: list[Network],
+    laws: dict[str, ca.SX],
+    label: str,
+    terms: dict[str, ca.SX],
+) -> ca.SX:
     """[d alpha/dt]_known: every signal alpha depends on contributes its term (27).
 
     States contribute with their nominal drift x_{j+1}; weights with their adaptive law;
@@ -129,7 +148,9 @@ def _known_rate(alpha: ca.SX, x: ca.SX, n_states: int, yd: ca.SX, nets: list[Net
         elif not ca.depends_on(alpha, x[j]):
             continue
         else:
-            raise ValueError(f"{label} depends on the input state x{j + 1}: not a strict-feedback chain")
+            raise ValueError(
+                f"{label} depends on the input state x{j + 1}: not a strict-feedback chain"
+            )
     for net in nets:
         d = ca.jacobian(alpha, net.weights)
         terms[f"d{label}_d{net.name}"] = d
@@ -161,7 +182,7 @@ def derive(cfg: Config, barrier: str | None = None) -> Law:
     x = ca.SX.sym("x", 3)
     yd = ca.SX.sym("yd", N_DERIVATIVES)
     k = ca.SX.sym("k", len(KERNEL_PARAM_NAMES))
-    K = dict(zip(KERNEL_PARAM_NAMES, ca.vertsplit(k)))
+    K = dict(zip(KERNEL_PARAM_NAMES, ca.vertsplit(k), strict=True))
     W1 = ca.SX.sym("W1", len(cfg.rbf1.centres))
     W2 = ca.SX.sym("W2", len(cfg.rbf2.centres))
     net1 = Network("W1", W1, basis1(x[1], cfg.rbf1), K["sigma1_inv"], K["tau1"])

@@ -121,9 +121,7 @@ class Reference:
     @property
     def bounds(self) -> tuple[float, float, float, float]:
         """Sup-bounds A0..A3 on |y_d^(i)|: sum of |a_k| * omega_k^i."""
-        return tuple(
-            sum(abs(t.amplitude) * t.omega**i for t in self.terms) for i in range(4)
-        )
+        return tuple(sum(abs(t.amplitude) * t.omega**i for t in self.terms) for i in range(4))
 
 
 @dataclass(frozen=True)
@@ -175,7 +173,8 @@ class _Reader:
             return {}
         for key in sorted(set(data) - allowed):
             self.errors.append(
-                f"{path + '.' if path else ''}{key}: unknown field (allowed: {', '.join(sorted(allowed))})"
+                f"{path + '.' if path else ''}{key}: unknown field"
+                f" (allowed: {', '.join(sorted(allowed))})"
             )
         return data
 
@@ -243,7 +242,15 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
         "",
         {"plant", "controller", "constraints", "rbf", "reference", "initial", "simulation"},
     )
-    for section in ("plant", "controller", "constraints", "rbf", "reference", "initial", "simulation"):
+    for section in (
+        "plant",
+        "controller",
+        "constraints",
+        "rbf",
+        "reference",
+        "initial",
+        "simulation",
+    ):
         if section not in top:
             rd.errors.append(f"{section}: missing required table")
 
@@ -265,7 +272,9 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
     )
     plant = Plant(
         **{k: rd.number(p, "plant", k) for k in ("J", "Dm", "Ct", "kt", "B", "beta_e", "Vt", "Ps")},
-        friction=Friction(**{f.name: rd.number(fr, "plant.friction", f.name) for f in fields(Friction)}),
+        friction=Friction(
+            **{f.name: rd.number(fr, "plant.friction", f.name) for f in fields(Friction)}
+        ),
         leakage=Leakage(quadratic=rd.number(lk, "plant.leakage", "quadratic")),
         disturbance=Disturbance(
             **{f.name: rd.number(di, "plant.disturbance", f.name) for f in fields(Disturbance)}
@@ -297,10 +306,14 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
     r = rd.table(top.get("rbf", {}), "rbf", {"s1", "s2"})
     r1 = rd.table(r.get("s1", {}), "rbf.s1", {"centres", "width"})
     r2 = rd.table(r.get("s2", {}), "rbf.s2", {"centres", "widths"})
-    rbf1 = Rbf1(centres=rd.vector(r1, "rbf.s1", "centres", None), width=rd.number(r1, "rbf.s1", "width"))
+    rbf1 = Rbf1(
+        centres=rd.vector(r1, "rbf.s1", "centres", None), width=rd.number(r1, "rbf.s1", "width")
+    )
     raw_c2 = r2.get("centres")
-    if not isinstance(raw_c2, list) or not raw_c2 or any(
-        not isinstance(e, list) or len(e) != 2 for e in raw_c2
+    if (
+        not isinstance(raw_c2, list)
+        or not raw_c2
+        or any(not isinstance(e, list) or len(e) != 2 for e in raw_c2)
     ):
         rd.errors.append(f"rbf.s2.centres = {raw_c2!r}: must be a non-empty list of [x2, x3] pairs")
         centres2: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
@@ -319,7 +332,9 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
         for j, t in enumerate(raw_terms):
             path = f"reference.terms[{j}]"
             t = rd.table(t, path, {"amplitude", "omega", "phase"})
-            terms.append(ReferenceTerm(**{f.name: rd.number(t, path, f.name) for f in fields(ReferenceTerm)}))
+            terms.append(
+                ReferenceTerm(**{f.name: rd.number(t, path, f.name) for f in fields(ReferenceTerm)})
+            )
     reference = Reference(terms=tuple(terms))
 
     ini = rd.table(top.get("initial", {}), "initial", {"x", "W1", "W2"})
@@ -389,13 +404,17 @@ def _check(cfg: Config, errors: list[str]) -> None:
     # Theorem 1's proof sets kc1 = kb1 + A0: a wider kb1 lets x1 leave its bound.
     if cfg.controller.barrier == "log" and not ct.kb[0] + a0 <= cfg.kc[0] * (1 + 1e-12):
         errors.append(
-            f"controller.kb[0] = {ct.kb[0]!r}: kb1 + A0 = {ct.kb[0] + a0!r} must be <= kc1 = {cfg.kc[0]!r}"
+            f"controller.kb[0] = {ct.kb[0]!r}: kb1 + A0 = {ct.kb[0] + a0!r}"
+            f" must be <= kc1 = {cfg.kc[0]!r}"
             " (the proof of Theorem 1 takes kc1 = kb1 + A0)"
         )
     x0 = cfg.initial.x
     for i in range(3):
         if not abs(x0[i]) < cfg.kc[i]:
-            errors.append(f"initial.x[{i}] = {x0[i]!r}: must satisfy |x{i + 1}(0)| < kc{i + 1} = {cfg.kc[i]!r}")
+            errors.append(
+                f"initial.x[{i}] = {x0[i]!r}:"
+                f" must satisfy |x{i + 1}(0)| < kc{i + 1} = {cfg.kc[i]!r}"
+            )
     if not all(getattr(pl, k) > 0 for k in ("J", "Dm", "kt", "beta_e", "Vt", "Ps")):
         return  # the rules below divide by the plant's values; their own errors are listed
     # (9): g(x3,u) needs Ps - sign(u)*J*x3/Dm > 0 for both signs, i.e. |x3| < Dm*Ps/J.
@@ -413,8 +432,10 @@ def _check(cfg: Config, errors: list[str]) -> None:
         )
     # z(0) needs only finite design values; check it even when other rules failed, so a
     # rejected scenario lists every reason at once.
-    if ct.barrier == "log" and all(v > 0 for v in ct.kb + ct.c + ct.sigma) and all(
-        math.isfinite(v) for v in x0 + cfg.initial.W1 + cfg.initial.W2
+    if (
+        ct.barrier == "log"
+        and all(v > 0 for v in ct.kb + ct.c + ct.sigma)
+        and all(math.isfinite(v) for v in x0 + cfg.initial.W1 + cfg.initial.W2)
     ):
         from codegen.backstepping import initial_errors  # late: backstepping imports config
 

@@ -43,11 +43,27 @@ class RealType:
 DOUBLE = RealType("double", "", "")
 FLOAT = RealType("float", "f", "f")
 
-_BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/",
-           ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!=",
-           ca.OP_AND: "&&", ca.OP_OR: "||"}  # fmt: skip
-_UNARY_CALL = {ca.OP_EXP: "exp", ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin",
-               ca.OP_COS: "cos", ca.OP_FABS: "fabs", ca.OP_LOG: "log"}  # fmt: skip
+_BINARY = {
+    ca.OP_ADD: "+",
+    ca.OP_SUB: "-",
+    ca.OP_MUL: "*",
+    ca.OP_DIV: "/",
+    ca.OP_LT: "<",
+    ca.OP_LE: "<=",
+    ca.OP_EQ: "==",
+    ca.OP_NE: "!=",
+    ca.OP_AND: "&&",
+    ca.OP_OR: "||",
+}
+_UNARY_CALL = {
+    ca.OP_EXP: "exp",
+    ca.OP_SQRT: "sqrt",
+    ca.OP_TANH: "tanh",
+    ca.OP_SIN: "sin",
+    ca.OP_COS: "cos",
+    ca.OP_FABS: "fabs",
+    ca.OP_LOG: "log",
+}
 _BINARY_CALL = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax"}
 
 
@@ -69,8 +85,13 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
         raise ValueError(f"{f.name()}: only SX Functions can be printed")
     for i in range(f.n_out()):
         if not f.sparsity_out(i).is_dense():
-            f = ca.Function(f.name(), f.sx_in(), [ca.densify(e) for e in f.call(f.sx_in())],
-                            f.name_in(), f.name_out())  # fmt: skip
+            f = ca.Function(
+                f.name(),
+                f.sx_in(),
+                [ca.densify(e) for e in f.call(f.sx_in())],
+                f.name_in(),
+                f.name_out(),
+            )
             break
     ins, outs = f.name_in(), f.name_out()
     lines: list[str] = []
@@ -124,7 +145,11 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
     decl = ", ".join(f"w{i}" for i in sorted(used))
     sig = f"static void {name}({', '.join(params)})"
     body = [f"  {ctype} {decl};"] if used else []
-    body += [f"  (void){n};  /* does not enter this function */" for i, n in enumerate(ins) if i not in read]
+    body += [
+        f"  (void){n};  /* does not enter this function */"
+        for i, n in enumerate(ins)
+        if i not in read
+    ]
     return "\n".join([sig, "{", *body, *lines, "}"]) + "\n"
 
 

@@ -37,9 +37,7 @@ class Build:
 
     def __post_init__(self) -> None:
         if not _C_IDENTIFIER.match(self.prefix) or not self.prefix.endswith("_"):
-            raise ValueError(
-                f"prefix = {self.prefix!r}: must be a C identifier ending in '_'"
-            )
+            raise ValueError(f"prefix = {self.prefix!r}: must be a C identifier ending in '_'")
 
     @property
     def stem(self) -> str:
@@ -90,7 +88,8 @@ def render_controller(cfg: Config, build: Build) -> dict[str, str]:
     lit = build.real.literal
     barrier_check = (
         "    for (i = 0; i < 3; ++i) {\n"
-        f"        if (!({build.real.call('fabs')}(z[i]) < c->p.kb[i])) return {build.prefix.upper()}ERR_BARRIER;\n"
+        f"        if (!({build.real.call('fabs')}(z[i]) < c->p.kb[i]))"
+        f" return {build.prefix.upper()}ERR_BARRIER;\n"
         "    }"
         if build.barrier == "log"
         else "    /* quadratic Lyapunov functions: no barrier set to leave */"
@@ -106,7 +105,8 @@ def render_controller(cfg: Config, build: Build) -> dict[str, str]:
         "ctrl.h.in",
         **common,
         GUARD=f"{build.stem.upper()}_H",
-        barrier_text="barrier Lyapunov functions" if build.barrier == "log"
+        barrier_text="barrier Lyapunov functions"
+        if build.barrier == "log"
         else "quadratic Lyapunov functions (no state constraints)",
         n1=len(cfg.rbf1.centres),
         n2=len(cfg.rbf2.centres),
@@ -132,17 +132,20 @@ def render_controller(cfg: Config, build: Build) -> dict[str, str]:
 def render_plant(cfg: Config) -> dict[str, str]:
     """The true plant and reference trajectory as ehs_plant.{h,c} (double)."""
     rhs = print_function(Model().rhs(), "ehs_plant_kernel_rhs", DOUBLE, "double")
-    ref = print_function(reference_function(cfg.reference), "ehs_plant_kernel_reference",
-                         DOUBLE, "double")  # fmt: skip
+    ref = print_function(
+        reference_function(cfg.reference), "ehs_plant_kernel_reference", DOUBLE, "double"
+    )
     enum = "\n".join(f"    EHS_PLANT_P_{n.upper()} = {i}," for i, n in enumerate(PARAM_NAMES))
     defaults = "\n".join(
-        f"        {DOUBLE.literal(v)},  /* {n} */" for n, v in zip(PARAM_NAMES, param_values(cfg.plant))
+        f"        {DOUBLE.literal(v)},  /* {n} */"
+        for n, v in zip(PARAM_NAMES, param_values(cfg.plant), strict=True)
     )
     values = dict(banner=banner(cfg), config_name=f"{cfg.name}.toml")
     return {
         "ehs_plant.h": _render("plant.h.in", **values, param_enum=enum, np=len(PARAM_NAMES)),
-        "ehs_plant.c": _render("plant.c.in", **values, rhs_kernel=rhs, ref_kernel=ref,
-                               param_defaults=defaults),  # fmt: skip
+        "ehs_plant.c": _render(
+            "plant.c.in", **values, rhs_kernel=rhs, ref_kernel=ref, param_defaults=defaults
+        ),
     }
 
 

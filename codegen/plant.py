@@ -12,20 +12,48 @@ from codegen.config import Plant
 
 # Layout of the run-time plant parameter vector of the generated simulator, ehs_plant_rhs().
 PARAM_NAMES = (
-    "J", "Dm", "Ct", "kt", "B", "beta_e", "Vt", "Ps",
-    "coulomb", "static", "stribeck_velocity", "smoothing_velocity", "leak_quadratic",
-    "torque_amplitude", "torque_omega", "flow_amplitude", "flow_omega",
-)  # fmt: skip
+    "J",
+    "Dm",
+    "Ct",
+    "kt",
+    "B",
+    "beta_e",
+    "Vt",
+    "Ps",
+    "coulomb",
+    "static",
+    "stribeck_velocity",
+    "smoothing_velocity",
+    "leak_quadratic",
+    "torque_amplitude",
+    "torque_omega",
+    "flow_amplitude",
+    "flow_omega",
+)
 
 
 def param_values(plant: Plant) -> list[float]:
     """The config's plant as a vector in :data:`PARAM_NAMES` order."""
     f, d = plant.friction, plant.disturbance
     return [
-        plant.J, plant.Dm, plant.Ct, plant.kt, plant.B, plant.beta_e, plant.Vt, plant.Ps,
-        f.coulomb, f.static, f.stribeck_velocity, f.smoothing_velocity, plant.leakage.quadratic,
-        d.torque_amplitude, d.torque_omega, d.flow_amplitude, d.flow_omega,
-    ]  # fmt: skip
+        plant.J,
+        plant.Dm,
+        plant.Ct,
+        plant.kt,
+        plant.B,
+        plant.beta_e,
+        plant.Vt,
+        plant.Ps,
+        f.coulomb,
+        f.static,
+        f.stribeck_velocity,
+        f.smoothing_velocity,
+        plant.leakage.quadratic,
+        d.torque_amplitude,
+        d.torque_omega,
+        d.flow_amplitude,
+        d.flow_omega,
+    ]
 
 
 def valve_sign(u: ca.SX) -> ca.SX:
@@ -38,12 +66,12 @@ class Model:
 
     def __init__(self) -> None:
         self.p = ca.SX.sym("p", len(PARAM_NAMES))
-        P = dict(zip(PARAM_NAMES, ca.vertsplit(self.p)))
+        P = dict(zip(PARAM_NAMES, ca.vertsplit(self.p), strict=True))
         self.P = P
         self.x = ca.SX.sym("x", 3)
         self.u = ca.SX.sym("u")
         self.t = ca.SX.sym("t")
-        x1, x2, x3 = ca.vertsplit(self.x)
+        _, x2, x3 = ca.vertsplit(self.x)
         J, Dm, Ps = P["J"], P["Dm"], P["Ps"]
         self.PL = J * x3 / Dm  # load pressure [Pa]
         # Friction: viscous plus a Stribeck curve; tanh replaces sign(x2) so F is C^1, as (1)
@@ -74,11 +102,20 @@ class Model:
 
     def rhs(self) -> ca.Function:
         """(x[3], u, t, p) -> dx/dt[3]."""
-        return ca.Function("plant_rhs", [self.x, self.u, self.t, self.p], [self.xdot],
-                           ["x", "u", "t", "p"], ["xdot"])  # fmt: skip
+        return ca.Function(
+            "plant_rhs",
+            [self.x, self.u, self.t, self.p],
+            [self.xdot],
+            ["x", "u", "t", "p"],
+            ["xdot"],
+        )
 
     def uncertainties(self) -> ca.Function:
         """(x[3], t, p) -> (phi1, phi2, d1, d2): what the networks and Young terms must cover."""
-        return ca.Function("plant_uncertain", [self.x, self.t, self.p],
-                           [self.phi1, self.phi2, self.d1, self.d2],
-                           ["x", "t", "p"], ["phi1", "phi2", "d1", "d2"])  # fmt: skip
+        return ca.Function(
+            "plant_uncertain",
+            [self.x, self.t, self.p],
+            [self.phi1, self.phi2, self.d1, self.d2],
+            ["x", "t", "p"],
+            ["phi1", "phi2", "d1", "d2"],
+        )

@@ -48,8 +48,9 @@ def test_two_half_runs_equal_one_full_run(cfg, clib):
     c = simulate.new_controller(ffi, lib, cfg)
     first = simulate.closed_loop(ffi, lib, cfg, duration=0.1, controller=c)
     n = len(first.t)
-    second = simulate.closed_loop(ffi, lib, cfg, duration=0.1, controller=c, x0=first.x_end,
-                                  start=n)  # fmt: skip
+    second = simulate.closed_loop(
+        ffi, lib, cfg, duration=0.1, controller=c, x0=first.x_end, start=n
+    )
     np.testing.assert_array_equal(second.x, full.x[n:])
     np.testing.assert_array_equal(second.u, full.u[n:])
     np.testing.assert_array_equal(second.W1, full.W1[n:])
@@ -69,8 +70,9 @@ def test_simulator_plant_matches_reference_plant(cfg, clib):
         u, t = rng.uniform(-5, 5), rng.uniform(0, 10)
         out = ffi.new("double[3]")
         lib.ehs_plant_rhs(ffi.new("double[3]", list(x)), u, t, pp, out)
-        np.testing.assert_allclose(list(out), reference.plant_rhs(cfg, x, u, t), rtol=1e-12,
-                                   atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(
+            list(out), reference.plant_rhs(cfg, x, u, t), rtol=1e-12, atol=1e-9
+        )
 
 
 def test_simulator_reference_matches_reference_signal(cfg, clib):
@@ -80,5 +82,6 @@ def test_simulator_reference_matches_reference_signal(cfg, clib):
     for t in np.linspace(0, 10, 37):
         yd = ffi.new("double[4]")
         lib.ehs_reference(t, yd)
-        np.testing.assert_allclose(list(yd), reference.reference_signal(cfg, t), rtol=1e-13,
-                                   atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(
+            list(yd), reference.reference_signal(cfg, t), rtol=1e-13, atol=1e-15
+        )

@@ -6,9 +6,9 @@ import copy
 import tomllib
 
 import pytest
+from conftest import REPO
 
 from codegen import config
-from conftest import REPO
 
 PAPER = REPO / "configs" / "paper.toml"
 AS_PRINTED = REPO / "configs" / "paper_as_printed.toml"
@@ -58,9 +58,14 @@ def test_non_positive_physical_parameter(raw, field, value):
 
 @pytest.mark.parametrize(
     "section, key, index",
-    [("controller", "c", 1), ("controller", "tau", 0), ("controller", "kb", 2),
-     ("controller", "sigma_inv", 1), ("constraints", "kc", 1)],
-)  # fmt: skip
+    [
+        ("controller", "c", 1),
+        ("controller", "tau", 0),
+        ("controller", "kb", 2),
+        ("controller", "sigma_inv", 1),
+        ("constraints", "kc", 1),
+    ],
+)
 def test_non_positive_design_value(raw, section, key, index):
     raw[section][key][index] = -2.0
     assert any(r.startswith(f"{section}.{key}[{index}] = -2.0") for r in reasons(raw))
@@ -126,7 +131,11 @@ def test_every_problem_is_listed_at_once(raw):
     bad["simulation"]["substeps"] = 0
     found = reasons(bad)
     assert len(found) >= 3
-    assert {r.split(" ")[0] for r in found} >= {"plant.J", "controller.tau[1]", "simulation.substeps"}
+    assert {r.split(" ")[0] for r in found} >= {
+        "plant.J",
+        "controller.tau[1]",
+        "simulation.substeps",
+    }
 
 
 def test_malformed_toml(tmp_path):

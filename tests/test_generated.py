@@ -7,10 +7,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import REPO, require_tool
 
 from codegen import emit
 from codegen.__main__ import main as codegen_main
-from conftest import REPO, require_tool
 
 GENERATED = REPO / "generated"
 SOURCES = sorted(p.name for p in GENERATED.glob("*.c"))
@@ -49,7 +49,9 @@ def test_check_command_fails_on_drift(tmp_path, capsys):
 
 def test_generate_rejects_a_bad_config_and_writes_nothing(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
-    bad.write_text((REPO / "configs" / "paper.toml").read_text().replace("Ts = 1.0e-4", "Ts = -1.0"))
+    bad.write_text(
+        (REPO / "configs" / "paper.toml").read_text().replace("Ts = 1.0e-4", "Ts = -1.0")
+    )
     out = tmp_path / "out"
     assert codegen_main(["generate", "--config", str(bad), "--out", str(out)]) == 2
     assert "controller.Ts = -1.0" in capsys.readouterr().err
@@ -100,10 +102,22 @@ def test_all_builds_link_into_one_program(tmp_path):
         "  ehs_ctrl_quad_params_t pq; ehs_ctrl_quad_t cq;\n"
         "  ehs_ctrl_params_default(&p); ehs_ctrl_f32_params_default(&pf);\n"
         "  ehs_ctrl_quad_params_default(&pq);\n"
-        "  return ehs_ctrl_init(&c, &p) | ehs_ctrl_f32_init(&cf, &pf) | ehs_ctrl_quad_init(&cq, &pq);\n"
+        "  return ehs_ctrl_init(&c, &p) | ehs_ctrl_f32_init(&cf, &pf)\n"
+        "         | ehs_ctrl_quad_init(&cq, &pq);\n"
         "}\n"
     )
     exe = tmp_path / "main"
-    run(["gcc", *STRICT, "-I", str(GENERATED), str(main), *map(str, _objects(tmp_path)), "-lm",
-         "-o", str(exe)])  # fmt: skip
+    run(
+        [
+            "gcc",
+            *STRICT,
+            "-I",
+            str(GENERATED),
+            str(main),
+            *map(str, _objects(tmp_path)),
+            "-lm",
+            "-o",
+            str(exe),
+        ]
+    )
     assert subprocess.run([str(exe)]).returncode == 0

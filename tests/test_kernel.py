@@ -71,8 +71,10 @@ def test_a_perturbed_law_is_caught(cfg, clib, pts):
     ffi, lib = clib
     import dataclasses
 
-    ct = dataclasses.replace(cfg.controller, c=(cfg.controller.c[0], cfg.controller.c[1],
-                                                cfg.controller.c[2] * (1 + 1e-9)))  # fmt: skip
+    ct = dataclasses.replace(
+        cfg.controller,
+        c=(cfg.controller.c[0], cfg.controller.c[1], cfg.controller.c[2] * (1 + 1e-9)),
+    )
     perturbed = dataclasses.replace(cfg, controller=ct)
     c = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", perturbed, pts)
     ref = kernel.evaluate_reference(cfg, pts)

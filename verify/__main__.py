@@ -44,14 +44,22 @@ def main(argv: list[str] | None = None) -> int:
         cas = kernel.evaluate_casadi(cfg, pts, barrier)
         ref = kernel.evaluate_reference(cfg, pts, barrier)
         check(f"{prefix}step: statuses OK at every point", int(np.sum(c["status"] != 0)), 0)
-        check(f"{prefix} vs CasADi, max normwise error",
-              max(tol.normwise_error(c[o], cas[o]) for o in kernel.OUTPUTS), tol.C_VS_CASADI)  # fmt: skip
-        check(f"{prefix} vs SymPy reference, max normwise error",
-              max(tol.normwise_error(c[o], ref[o]) for o in kernel.OUTPUTS), tol.C_VS_REFERENCE)  # fmt: skip
+        check(
+            f"{prefix} vs CasADi, max normwise error",
+            max(tol.normwise_error(c[o], cas[o]) for o in kernel.OUTPUTS),
+            tol.C_VS_CASADI,
+        )
+        check(
+            f"{prefix} vs SymPy reference, max normwise error",
+            max(tol.normwise_error(c[o], ref[o]) for o in kernel.OUTPUTS),
+            tol.C_VS_REFERENCE,
+        )
     c64 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", cfg, pts32)
     c32 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_f32_", cfg, pts32)
     for o in kernel.OUTPUTS:
-        check(f"ehs_ctrl_f32_ vs double, {o}", tol.normwise_error(c32[o], c64[o]), tol.F32_VS_DOUBLE)
+        check(
+            f"ehs_ctrl_f32_ vs double, {o}", tol.normwise_error(c32[o], c64[o]), tol.F32_VS_DOUBLE
+        )
 
     t0 = time.perf_counter()
     tr = simulate.closed_loop(ffi, lib, cfg)
@@ -68,8 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{'check':<{w}}  {'value':>10}  {'bound':>10}  result")
     for name, value, bound, ok in rows:
         print(f"{name:<{w}}  {value:>10}  {bound:>10}  {'pass' if ok else 'FAIL'}")
-    print(f"\n(closed loop of {dur:g} s = {len(tr.t)} samples, one C call, {wall:.3f} s wall;"
-          " a figure, not a check)")  # fmt: skip
+    print(
+        f"\n(closed loop of {dur:g} s = {len(tr.t)} samples, one C call, {wall:.3f} s wall;"
+        " a figure, not a check)"
+    )
     failed = sum(not r[3] for r in rows)
     print(f"{len(rows) - failed} passed, {failed} failed")
     return 1 if failed else 0

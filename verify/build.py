@@ -53,7 +53,9 @@ def declarations(generated: Path) -> str:
     umbrella = "".join(f'#include "{n}"\n' for n in (*HEADERS, "ehs_sim.h"))
     proc = subprocess.run(
         [compiler(), "-E", "-P", "-I", str(generated), "-I", str(CSRC), "-"],
-        input=umbrella, capture_output=True, text=True,
+        input=umbrella,
+        capture_output=True,
+        text=True,
     )
     if proc.returncode != 0:
         raise BuildError(f"preprocessing the headers failed:\n{proc.stderr}")
@@ -93,8 +95,22 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
         out.mkdir(parents=True, exist_ok=True)
         sources = [*(generated / n for n in SOURCES), CSRC / "ehs_sim.c"]
         for src in sources:  # compile once on our own to report the compiler's own words
-            _run([compiler(), *CFLAGS, "-Wall", "-I", str(generated), "-I", str(CSRC),
-                  "-c", str(src), "-o", os.devnull], f"compiling {src.name}")  # fmt: skip
+            _run(
+                [
+                    compiler(),
+                    *CFLAGS,
+                    "-Wall",
+                    "-I",
+                    str(generated),
+                    "-I",
+                    str(CSRC),
+                    "-c",
+                    str(src),
+                    "-o",
+                    os.devnull,
+                ],
+                f"compiling {src.name}",
+            )
         ffi = cffi.FFI()
         ffi.cdef(cdef)
         ffi.set_source(

@@ -27,8 +27,13 @@ def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.
     step = getattr(lib, f"{prefix}step")
     inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
     n, r1, r2 = len(pts), pts.W1.shape[1], pts.W2.shape[1]
-    res = {"u": np.empty(n), "z": np.empty((n, 3)), "dW1": np.empty((n, r1)),
-           "dW2": np.empty((n, r2)), "status": np.empty(n, dtype=int)}  # fmt: skip
+    res = {
+        "u": np.empty(n),
+        "z": np.empty((n, 3)),
+        "dW1": np.empty((n, r1)),
+        "dW2": np.empty((n, r2)),
+        "status": np.empty(n, dtype=int),
+    }
     for k in range(n):
         inp.x, inp.yd = list(pts.x[k]), list(pts.yd[k])
         c.W1, c.W2 = list(pts.W1[k]), list(pts.W2[k])
@@ -44,8 +49,12 @@ def evaluate_casadi(cfg: Config, pts: Points, barrier: str = "log") -> dict[str,
     """The CasADi Function the C was printed from, evaluated by CasADi (mapped over points)."""
     f = derive(cfg, barrier).function().map(len(pts))
     u, z, dW1, dW2 = f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, np.asarray(kernel_params(cfg)))
-    return {"u": np.asarray(u).ravel(), "z": np.asarray(z).T, "dW1": np.asarray(dW1).T,
-            "dW2": np.asarray(dW2).T}  # fmt: skip
+    return {
+        "u": np.asarray(u).ravel(),
+        "z": np.asarray(z).T,
+        "dW1": np.asarray(dW1).T,
+        "dW2": np.asarray(dW2).T,
+    }
 
 
 def evaluate_reference(cfg: Config, pts: Points, barrier: str = "log") -> dict[str, np.ndarray]:
@@ -56,7 +65,6 @@ def evaluate_reference(cfg: Config, pts: Points, barrier: str = "log") -> dict[s
 
 def as_float32(pts: Points) -> Points:
     """The points rounded to float, so a float-vs-double comparison sees only the build's error."""
-    return Points(*(np.asarray(a, dtype=np.float32).astype(float) for a in (pts.x, pts.yd, pts.W1, pts.W2)))
-
-
-__all__ = ["OUTPUTS", "evaluate_c", "evaluate_casadi", "evaluate_reference", "as_float32"]
+    return Points(
+        *(np.asarray(a, dtype=np.float32).astype(float) for a in (pts.x, pts.yd, pts.W1, pts.W2))
+    )

@@ -47,5 +47,5 @@ def sample(cfg: Config, n: int, seed: int, barrier: str = "log") -> Points:
         keep = np.abs(x[:, 2]) < x3_max
         chunks.append((x[keep], yd[keep], W1[keep], W2[keep]))
         have += int(keep.sum())
-    x, yd, W1, W2 = (np.concatenate(c)[:n] for c in zip(*chunks))
+    x, yd, W1, W2 = (np.concatenate(c)[:n] for c in zip(*chunks, strict=True))
     return Points(x, yd, W1, W2)

@@ -130,10 +130,32 @@ def _controller_expressions(r1: int, r2: int, barrier: str):
     v = -c3 * z3 - _dot(W2, S2) - xi3 - xi2 / mu3 + Xi
 
     args = [
-        x1, x2, x3, yd0, yd1, yd2, yd3, *W1, *W2,
-        c1, c2, c3, kb1, kb2, kb3, sigma1, sigma2, tau1, tau2,
-        *o, *a, *b, w, w2, w3,
-    ]  # fmt: skip
+        x1,
+        x2,
+        x3,
+        yd0,
+        yd1,
+        yd2,
+        yd3,
+        *W1,
+        *W2,
+        c1,
+        c2,
+        c3,
+        kb1,
+        kb2,
+        kb3,
+        sigma1,
+        sigma2,
+        tau1,
+        tau2,
+        *o,
+        *a,
+        *b,
+        w,
+        w2,
+        w3,
+    ]
     outputs = [z1, z2, z3, alpha1, alpha2, Xi, dalpha2_dx2, v, *dW1, *dW2]
     return args, outputs
 
@@ -169,12 +191,16 @@ def _parameter_values(cfg: Config) -> list[float]:
     """The numbers for the parameter symbols of ``_controller_expressions``, in its order."""
     ct = cfg.controller
     return [
-        *ct.c, *ct.kb, *ct.sigma, *ct.tau,
+        *ct.c,
+        *ct.kb,
+        *ct.sigma,
+        *ct.tau,
         *cfg.rbf1.centres,
         *(a for a, _ in cfg.rbf2.centres),
         *(b for _, b in cfg.rbf2.centres),
-        cfg.rbf1.width, *cfg.rbf2.widths,
-    ]  # fmt: skip
+        cfg.rbf1.width,
+        *cfg.rbf2.widths,
+    ]
 
 
 _BOUND: dict[tuple[str, str], tuple] = {}
@@ -288,7 +314,7 @@ def controller(
     control, valve_gain, params, plant = _bound_functions(cfg, barrier)
     columns = [*xs.T, *yds.T, *W1s.T, *W2s.T]
     values = [np.broadcast_to(np.asarray(e, dtype=float), (n,)) for e in control(*columns, *params)]
-    named = dict(zip(_SCALAR_OUTPUTS, values))
+    named = dict(zip(_SCALAR_OUTPUTS, values[: len(_SCALAR_OUTPUTS)], strict=True))
     dW1 = np.stack(values[len(_SCALAR_OUTPUTS) : len(_SCALAR_OUTPUTS) + r1], axis=1)
     dW2 = np.stack(values[len(_SCALAR_OUTPUTS) + r1 :], axis=1)
 

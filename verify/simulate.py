@@ -52,11 +52,23 @@ class Trajectory:
 
     def ratios(self, kc, kb) -> tuple[np.ndarray, np.ndarray]:
         """max_t |x_i|/kc_i and max_t |z_i|/kb_i, each shape (3,)."""
-        return np.abs(self.x).max(axis=0) / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(kb)
+        return np.abs(self.x).max(axis=0) / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(
+            kb
+        )
 
 
-def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float | None = None,
-                controller=None, x0=None, start: int = 0, plant=None) -> Trajectory:  # fmt: skip
+def closed_loop(
+    ffi,
+    lib,
+    cfg: Config,
+    *,
+    barrier: str = "log",
+    duration: float | None = None,
+    controller=None,
+    x0=None,
+    start: int = 0,
+    plant=None,
+) -> Trajectory:
     """Run the C closed loop for ``duration`` seconds (default: the config's).
 
     Parameters
@@ -72,11 +84,13 @@ def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float 
     """
     if barrier not in BUILDS:
         raise ValueError(f"barrier = {barrier!r}: must be one of {', '.join(BUILDS)}")
-    prefix, fn = BUILDS[barrier]
+    _, fn = BUILDS[barrier]
     duration = cfg.simulation.duration if duration is None else duration
     n = int(round(duration / cfg.controller.Ts))
     if n < 1:
-        raise ValueError(f"duration = {duration!r}: shorter than one sample Ts = {cfg.controller.Ts}")
+        raise ValueError(
+            f"duration = {duration!r}: shorter than one sample Ts = {cfg.controller.Ts}"
+        )
     c = controller if controller is not None else new_controller(ffi, lib, cfg, barrier)
     r1, r2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
     width = 13 + r1 + r2
@@ -84,11 +98,23 @@ def closed_loop(ffi, lib, cfg: Config, *, barrier: str = "log", duration: float 
     x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
     faults = getattr(lib, fn)(
-        c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x), int(start), n,
-        cfg.simulation.substeps, ffi.from_buffer("double[]", log),
-    )  # fmt: skip
+        c,
+        ffi.from_buffer("double[]", pp),
+        ffi.from_buffer("double[]", x),
+        int(start),
+        n,
+        cfg.simulation.substeps,
+        ffi.from_buffer("double[]", log),
+    )
     return Trajectory(
-        t=log[:, 0], x=log[:, 1:4], yd=log[:, 4:8], u=log[:, 8], z=log[:, 9:12],
-        status=log[:, 12].astype(int), W1=log[:, 13:13 + r1], W2=log[:, 13 + r1:],
-        x_end=x, faults=int(faults),
-    )  # fmt: skip
+        t=log[:, 0],
+        x=log[:, 1:4],
+        yd=log[:, 4:8],
+        u=log[:, 8],
+        z=log[:, 9:12],
+        status=log[:, 12].astype(int),
+        W1=log[:, 13 : 13 + r1],
+        W2=log[:, 13 + r1 :],
+        x_end=x,
+        faults=int(faults),
+    )
