@@ -86,9 +86,11 @@ def _defaults(cfg: Config, real: RealType) -> str:
 def render_controller(cfg: Config, build: Build) -> dict[str, str]:
     """Header and source of one controller build, as {file name: text}."""
     lit = build.real.literal
+    # Before the finiteness check: at |z_i| = kb_i the next z is 1/0, and that is a barrier
+    # fault, not a numerical one. An infinite z_i is past its barrier too; only NaN is not.
     barrier_check = (
         "    for (i = 0; i < 3; ++i) {\n"
-        f"        if (!({build.real.call('fabs')}(z[i]) < c->p.kb[i]))"
+        f"        if (!isnan(z[i]) && !({build.real.call('fabs')}(z[i]) < c->p.kb[i]))"
         f" return {build.prefix.upper()}ERR_BARRIER;\n"
         "    }"
         if build.barrier == "log"

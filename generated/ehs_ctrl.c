@@ -413,10 +413,10 @@ int ehs_ctrl_step(ehs_ctrl_t *c, const ehs_ctrl_input_t *in, ehs_ctrl_output_t *
     ehs_ctrl_kernel_law(in->x, in->yd, c->W1, c->W2, c->k, &u, z, dW1, dW2);
 
     for (i = 0; i < 3; ++i) out->z[i] = isfinite(z[i]) ? z[i] : 0.0;
-    if (!all_finite(z, 3)) return EHS_CTRL_ERR_NUMERIC;
     for (i = 0; i < 3; ++i) {
-        if (!(fabs(z[i]) < c->p.kb[i])) return EHS_CTRL_ERR_BARRIER;
+        if (!isnan(z[i]) && !(fabs(z[i]) < c->p.kb[i])) return EHS_CTRL_ERR_BARRIER;
     }
+    if (!all_finite(z, 3)) return EHS_CTRL_ERR_NUMERIC;
     for (i = 0; i < EHS_CTRL_N1; ++i) W1[i] = c->W1[i] + c->p.Ts * dW1[i];
     for (i = 0; i < EHS_CTRL_N2; ++i) W2[i] = c->W2[i] + c->p.Ts * dW2[i];
     if (!isfinite(u) || !all_finite(W1, EHS_CTRL_N1) || !all_finite(W2, EHS_CTRL_N2)) {

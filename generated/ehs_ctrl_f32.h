@@ -37,7 +37,7 @@ enum {
     EHS_CTRL_F32_ERR_NONFINITE = -2,   /* an input (x or yd) is NaN or infinite */
     EHS_CTRL_F32_ERR_BARRIER = -3,     /* some |z_i| >= kb_i: outside the barrier set (log BLF only) */
     EHS_CTRL_F32_ERR_PRESSURE = -4,    /* |J x3 / Dm| >= Ps: load pressure outside the supply, g undefined */
-    EHS_CTRL_F32_ERR_NUMERIC = -5      /* u or a weight update came out non-finite */
+    EHS_CTRL_F32_ERR_NUMERIC = -5      /* z came out NaN, or u or a weight update non-finite */
 };
 
 /* One sample of measurements and reference. */

@@ -1,0 +1,622 @@
+"""Fault handling of the generated C runtime: every status of init / step, case by case.
+
+The contract (generated/ehs_ctrl.h): a negative status is an error, out->u is then the safe
+value 0 and the weights are untouched; SATURATED is a warning (u clipped, weights advanced);
+out->u and out->z are always finite. Each case runs on the double and the float build; the
+quadratic build (no barrier) only where it must behave differently.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from verify.reference import controller, reference_signal
+from verify.simulate import fill_params
+
+NAN, INF = math.nan, math.inf
+STATUS_NAMES = ("OK", "SATURATED", "ERR_PARAM", "ERR_NONFINITE", "ERR_BARRIER", "ERR_PRESSURE",
+                "ERR_NUMERIC")  # fmt: skip
+INPUT_FIELDS = [("x", 0), ("x", 1), ("x", 2), ("yd", 0), ("yd", 1), ("yd", 2), ("yd", 3)]
+POSITIVE_PARAMS = [("c", 0), ("c", 1), ("c", 2), ("kb", 0), ("kb", 1), ("kb", 2), ("sigma", 0),
+                   ("sigma", 1), ("tau", 0), ("tau", 1), ("Ts", None), ("J", None), ("Dm", None),
+                   ("beta_e", None), ("Vt", None), ("kt", None), ("Ps", None)]  # fmt: skip
+
+
+def field_id(field) -> str:
+    name, index = field
+    return name if index is None else f"{name}[{index}]"
+
+
+@dataclass(frozen=True)
+class Build:
+    """One compiled controller: its C names and the numbers that suit its precision."""
+
+    name: str
+    prefix: str  # of the C functions and types
+    enum: str  # of the status constants
+    real: type  # numpy type of <prefix>real
+    huge: float  # a large finite input
+    tiny: float  # a subnormal input
+    at: float  # relative step past kb that survives the x = alpha + z round trip
+
+
+DOUBLE = Build("double", "ehs_ctrl_", "EHS_CTRL_", np.float64, 1e300, 5e-324, 1e-12)
+F32 = Build("f32", "ehs_ctrl_f32_", "EHS_CTRL_F32_", np.float32, 3e38, 1e-45, 1e-5)
+QUAD = Build("quad", "ehs_ctrl_quad_", "EHS_CTRL_QUAD_", np.float64, 1e300, 5e-324, 1e-12)
+
+
+@dataclass(frozen=True)
+class Result:
+    status: int
+    u: float
+    z: list[float]
+
+
+class Api:
+    """Thin, build-independent access to one controller build through cffi."""
+
+    def __init__(self, ffi, lib, build: Build):
+        self.ffi, self.lib, self.build = ffi, lib, build
+        pre = build.prefix
+        self._init = getattr(lib, pre + "init")
+        self._step = getattr(lib, pre + "step")
+        self.reset = getattr(lib, pre + "reset")
+        self.params_default = getattr(lib, pre + "params_default")
+
+    def code(self, name: str) -> int:
+        return getattr(self.lib, self.build.enum + name)
+
+    def codes(self) -> set[int]:
+        return {self.code(n) for n in STATUS_NAMES}
+
+    def params(self, cfg):
+        return fill_params(self.ffi, self.build.prefix, cfg)
+
+    def instance(self):
+        return self.ffi.new(f"{self.build.prefix}t *")
+
+    def init(self, c, p) -> int:
+        return self._init(c, p)
+
+    def new(self, cfg, p=None):
+        """An initialised instance (from the config unless ``p`` is given)."""
+        c = self.instance()
+        assert self.init(c, self.params(cfg) if p is None else p) == self.code("OK")
+        return c
+
+    def new_input(self, x, yd):
+        inp = self.ffi.new(f"{self.build.prefix}input_t *")
+        inp.x, inp.yd = [float(v) for v in x], [float(v) for v in yd]
+        return inp
+
+    def new_output(self):
+        """An output pre-filled with NaN, so a field the runtime does not write shows up."""
+        out = self.ffi.new(f"{self.build.prefix}output_t *")
+        out.u, out.z = NAN, [NAN] * 3
+        return out
+
+    def step(self, c, x, yd) -> Result:
+        out = self.new_output()
+        status = self._step(c, self.new_input(x, yd), out)
+        return Result(status, out.u, list(out.z))
+
+    def raw_step(self, c, inp, out) -> int:
+        return self._step(c, inp, out)
+
+
+def weights(c) -> tuple[str, ...]:
+    """Current W1 and W2, bit for bit (float.hex is exact for double and float)."""
+    return tuple(float(v).hex() for v in (*c.W1, *c.W2))
+
+
+def nominal(cfg, t: float = 0.0) -> tuple[list[float], list[float]]:
+    """An input inside every barrier and the pressure limit: the initial state at time t."""
+    return list(cfg.initial.x), list(reference_signal(cfg, t))
+
+
+def warmed(api: Api, cfg, steps: int = 3):
+    """An instance after a few OK steps, so its weights differ from W1_0, W2_0."""
+    c = api.new(cfg)
+    for k in range(steps):
+        assert api.step(c, *nominal(cfg, k * cfg.controller.Ts)).status == api.code("OK")
+    assert weights(c) != weights_of(cfg)
+    return c
+
+
+def weights_of(cfg) -> tuple[str, ...]:
+    return tuple(float(v).hex() for v in (*cfg.initial.W1, *cfg.initial.W2))
+
+
+def assert_error(api: Api, r: Result, name: str) -> None:
+    """The documented error code, the safe u = 0 and a finite z."""
+    assert r.status == api.code(name), f"status {r.status}, expected {name}"
+    assert r.u == 0.0
+    assert all(math.isfinite(v) for v in r.z), r.z
+
+
+@pytest.fixture(params=[DOUBLE, F32], ids=lambda b: b.name)
+def api(request, clib) -> Api:
+    ffi, lib = clib
+    return Api(ffi, lib, request.param)
+
+
+@pytest.fixture
+def quad(clib) -> Api:
+    ffi, lib = clib
+    return Api(ffi, lib, QUAD)
+
+
+# ---------------------------------------------------------------------------------------------
+# Inputs: non-finite, huge and subnormal values in every field.
+
+
+def with_value(cfg, field, value) -> tuple[list[float], list[float]]:
+    x, yd = nominal(cfg)
+    name, index = field
+    (x if name == "x" else yd)[index] = value
+    return x, yd
+
+
+def test_nominal_input_is_ok(api, cfg):
+    c = api.new(cfg)
+    r = api.step(c, *nominal(cfg))
+    assert r.status == api.code("OK")
+    assert math.isfinite(r.u) and r.u != 0.0
+    assert weights(c) != weights_of(cfg)
+
+
+@pytest.mark.parametrize("value", [NAN, INF, -INF], ids=["nan", "+inf", "-inf"])
+@pytest.mark.parametrize("field", INPUT_FIELDS, ids=field_id)
+def test_nonfinite_input(api, cfg, field, value):
+    c = warmed(api, cfg)
+    before = weights(c)
+    assert_error(api, api.step(c, *with_value(cfg, field, value)), "ERR_NONFINITE")
+    assert weights(c) == before
+
+
+@pytest.mark.parametrize("kind", ["+huge", "-huge", "+subnormal", "-subnormal"])
+@pytest.mark.parametrize("field", INPUT_FIELDS, ids=field_id)
+def test_extreme_finite_input(api, cfg, field, kind):
+    magnitude = api.build.huge if kind.endswith("huge") else api.build.tiny
+    value = -magnitude if kind.startswith("-") else magnitude
+    c = warmed(api, cfg)
+    before = weights(c)
+    r = api.step(c, *with_value(cfg, field, value))
+    assert r.status in api.codes()
+    assert math.isfinite(r.u)
+    assert all(math.isfinite(v) for v in r.z)
+    if r.status < 0:
+        assert r.u == 0.0
+        assert weights(c) == before
+    else:
+        assert all(math.isfinite(float.fromhex(w)) for w in weights(c))
+
+
+# ---------------------------------------------------------------------------------------------
+# The barrier |z_i| < kb_i. Only z_i is placed near its barrier; the others are kept inside: z1
+# and z2 exactly (x1 = yd, x2 = alpha1), z3 = -alpha2 by a widened kb3 when z3 is not the one
+# tested. Ps is raised so that no state here trips the pressure check first.
+
+WIDE_KB3 = 1e15  # kb3^2 = 1e30 is finite in float
+WIDE_PS = 1e9  # x3 up to 29000 rad/s^2
+PLACES = {"inside": lambda b: 0.999, "at": lambda b: 1.0 + b.at, "past": lambda b: 1.5}
+
+
+def barrier_params(api: Api, cfg, index: int):
+    p = api.params(cfg)
+    p.Ps = WIDE_PS
+    if index != 2:
+        p.kb[2] = WIDE_KB3
+    return p
+
+
+def barrier_state(cfg, index: int, z: float) -> tuple[list[float], list[float]]:
+    """x with z_index = z and the earlier errors zero, from the reference alpha1, alpha2."""
+    yd = reference_signal(cfg, 0.0)
+    W1, W2 = cfg.initial.W1, cfg.initial.W2
+    x1 = yd[0] + (z if index == 0 else 0.0)
+    x2 = controller(cfg, [x1, 0.0, 0.0], yd, W1, W2)["alpha1"] + (z if index == 1 else 0.0)
+    x3 = 0.0
+    if index == 2:
+        x3 = controller(cfg, [x1, x2, 0.0], yd, W1, W2)["alpha2"] + z
+    return [float(x1), float(x2), float(x3)], list(yd)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])
+@pytest.mark.parametrize("place", list(PLACES))
+@pytest.mark.parametrize("index", [0, 1, 2], ids=["z1", "z2", "z3"])
+def test_barrier(api, cfg, index, place, sign):
+    p = barrier_params(api, cfg, index)
+    kb = p.kb[index]
+    c = api.new(cfg, p)
+    before = weights(c)
+    r = api.step(c, *barrier_state(cfg, index, sign * PLACES[place](api.build) * kb))
+    if place == "inside":
+        assert r.status == api.code("OK")
+        assert abs(r.z[index]) < kb
+    else:
+        assert_error(api, r, "ERR_BARRIER")
+        assert abs(r.z[index]) >= kb  # the runtime reports the z that broke the barrier
+        assert weights(c) == before
+    assert math.copysign(1.0, r.z[index]) == sign
+
+
+def exactly_at_kb(api: Api, cfg, p, index: int) -> tuple[list[float], list[float]]:
+    """An input whose z_index, as the runtime computes it, is exactly kb_index.
+
+    z1 and z2 are exact by construction (yd = 0 where it enters, so z = x - 0); z3 = x3 - alpha2
+    is found by walking x3 ulp by ulp and reading back the z3 the runtime reports.
+    """
+    kb = p.kb[index]
+    x, yd = barrier_state(cfg, index, 0.0)
+    if index == 0:
+        yd[0], x[0] = 0.0, kb
+        x[1] = yd[1] - cfg.controller.c[0] * kb  # alpha1, so z2 = 0
+        return x, yd
+    if index == 1:
+        yd[1], x[1] = 0.0, kb  # z1 = 0, so alpha1 = yd' = 0
+        return x, yd
+    real = api.build.real
+    x3 = real(barrier_state(cfg, 2, kb)[0][2])
+    for _ in range(64):
+        x3 = np.nextafter(x3, real(-INF))  # start below: z3 < kb
+    for _ in range(128):
+        x[2] = float(x3)
+        if api.step(api.new(cfg, p), x, yd).z[2] == kb:
+            return x, yd
+        x3 = np.nextafter(x3, real(INF))
+    raise AssertionError("no x3 within 64 ulps gives z3 == kb3 exactly")
+
+
+@pytest.mark.parametrize("index", [0, 1, 2], ids=["z1", "z2", "z3"])
+def test_exactly_at_barrier_is_barrier(api, cfg, index):
+    """|z_i| >= kb_i is ERR_BARRIER, equality included (at |z1| = kb1 the next z is 1/0: the
+    barrier check must come before the finiteness check)."""
+    p = barrier_params(api, cfg, index)
+    x, yd = exactly_at_kb(api, cfg, p, index)
+    c = api.new(cfg, p)
+    r = api.step(c, x, yd)
+    assert_error(api, r, "ERR_BARRIER")
+    assert r.z[index] == p.kb[index]
+    assert weights(c) == weights_of(cfg)
+
+
+def test_one_ulp_below_kb3_is_ok(api, cfg):
+    p = barrier_params(api, cfg, 2)
+    x, yd = exactly_at_kb(api, cfg, p, 2)
+    real = api.build.real
+    x[2] = float(np.nextafter(real(x[2]), real(-INF)))
+    r = api.step(api.new(cfg, p), x, yd)
+    assert r.status == api.code("OK")
+    assert r.z[2] < p.kb[2]
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])
+@pytest.mark.parametrize("index", [0, 1, 2], ids=["z1", "z2", "z3"])
+def test_quadratic_has_no_barrier(quad, cfg, index, sign):
+    p = barrier_params(quad, cfg, index)
+    c = quad.new(cfg, p)
+    r = quad.step(c, *barrier_state(cfg, index, sign * 1.5 * cfg.controller.kb[index]))
+    assert r.status == quad.code("OK")
+    assert math.isfinite(r.u) and r.u != 0.0
+    assert weights(c) != weights_of(cfg)
+
+
+# ---------------------------------------------------------------------------------------------
+# Load pressure |J x3 / Dm| < Ps, checked in the build's own arithmetic.
+
+
+def pressure_edge(api: Api, p) -> float:
+    """The smallest x3 > 0 with x3 * (J / Dm) >= Ps as the build computes it."""
+    real = api.build.real
+    k12, ps = real(p.J) / real(p.Dm), real(p.Ps)
+    x3 = ps / k12
+    while x3 * k12 < ps:
+        x3 = np.nextafter(x3, real(INF))
+    while np.nextafter(x3, real(0)) * k12 >= ps:
+        x3 = np.nextafter(x3, real(0))
+    return float(x3)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])
+@pytest.mark.parametrize("factor", [1.0, 1.5, 1e6], ids=["at", "past", "far"])
+def test_pressure(api, cfg, factor, sign):
+    p = api.params(cfg)
+    c = warmed(api, cfg)
+    before = weights(c)
+    x, yd = nominal(cfg)
+    x[2] = sign * factor * pressure_edge(api, p)
+    assert_error(api, api.step(c, x, yd), "ERR_PRESSURE")
+    assert weights(c) == before
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])
+def test_pressure_just_inside_is_not_pressure(api, cfg, sign):
+    p = api.params(cfg)
+    real = api.build.real
+    x, yd = nominal(cfg)
+    x[2] = sign * float(np.nextafter(real(pressure_edge(api, p)), real(0)))
+    r = api.step(api.new(cfg), x, yd)
+    assert r.status in api.codes() - {api.code("ERR_PRESSURE")}
+
+
+def test_priority_nonfinite_pressure_barrier(api, cfg):
+    """step checks the inputs, then the pressure, then (after the kernel) the barrier."""
+    p = api.params(cfg)
+    c = api.new(cfg)
+    x, yd = nominal(cfg)
+    x[0] = yd[0] + 1.5 * cfg.controller.kb[0]  # outside barrier 1
+    assert_error(api, api.step(c, x, yd), "ERR_BARRIER")
+    x[2] = 2.0 * pressure_edge(api, p)  # and outside the supply
+    assert_error(api, api.step(c, x, yd), "ERR_PRESSURE")
+    yd[3] = NAN  # and a NaN
+    assert_error(api, api.step(c, x, yd), "ERR_NONFINITE")
+    assert weights(c) == weights_of(cfg)
+
+
+# ---------------------------------------------------------------------------------------------
+# Saturation: a warning; u clipped to +-u_max, weights advance as without the limit.
+
+
+def negative_u_state(cfg) -> tuple[list[float], list[float]]:
+    yd = reference_signal(cfg, 0.0)
+    x1 = yd[0] + 0.5 * cfg.controller.kb[0]
+    alpha1 = controller(cfg, [x1, 0.0, 0.0], yd, cfg.initial.W1, cfg.initial.W2)["alpha1"]
+    return [float(x1), float(alpha1) + 0.3, cfg.initial.x[2]], list(yd)
+
+
+SATURATION_STATES = {"positive": lambda cfg: nominal(cfg), "negative": negative_u_state}
+
+
+@pytest.mark.parametrize("state", list(SATURATION_STATES))
+def test_saturated(api, cfg, state):
+    x, yd = SATURATION_STATES[state](cfg)
+    free = api.new(cfg)
+    unlimited = api.step(free, x, yd)
+    assert unlimited.status == api.code("OK")
+    assert (unlimited.u > 0) == (state == "positive")
+
+    p = api.params(cfg)
+    p.u_max = 0.01
+    c = api.new(cfg, p)
+    r = api.step(c, x, yd)
+    assert r.status == api.code("SATURATED")
+    assert abs(r.u) == p.u_max
+    assert math.copysign(1.0, r.u) == math.copysign(1.0, unlimited.u)
+    assert r.z == unlimited.z
+    assert weights(c) == weights(free) != weights_of(cfg)
+
+
+def test_u_max_equal_to_u_is_not_saturated(api, cfg):
+    x, yd = nominal(cfg)
+    u = api.step(api.new(cfg), x, yd).u
+    p = api.params(cfg)
+    p.u_max = abs(u)
+    r = api.step(api.new(cfg, p), x, yd)
+    assert r.status == api.code("OK")
+    assert r.u == u
+
+
+# ---------------------------------------------------------------------------------------------
+# Numeric failure inside the kernel.
+
+
+def huge_weights(api: Api, cfg):
+    """W2 enters u and dW2 only (W1 would also push z3 past its barrier): dW2 overflows."""
+    p = api.params(cfg)
+    p.W2_0 = [float(np.finfo(api.build.real).max), *cfg.initial.W2[1:]]
+    return p, nominal(cfg)
+
+
+def overflowing_z(api: Api, cfg):
+    x, yd = nominal(cfg)
+    x[0], yd[0] = api.build.huge, -api.build.huge  # z1 = x1 - yd overflows to inf
+    return api.params(cfg), (x, yd)
+
+
+@pytest.mark.parametrize(
+    "case, expected",
+    [(huge_weights, "ERR_NUMERIC"), (overflowing_z, "ERR_BARRIER")],  # an infinite z1 is past kb1
+    ids=["weights", "z"],
+)
+def test_numeric(api, cfg, case, expected):
+    p, (x, yd) = case(api, cfg)
+    c = api.new(cfg, p)
+    before = weights(c)
+    assert_error(api, api.step(c, x, yd), expected)
+    assert weights(c) == before
+
+
+# ---------------------------------------------------------------------------------------------
+# init: parameter validation, NULL pointers, uninitialised instances.
+
+
+def set_param(p, field, value) -> None:
+    name, index = field
+    if index is None:
+        setattr(p, name, value)
+    else:
+        getattr(p, name)[index] = value
+
+
+def assert_refused(api: Api, c, cfg) -> None:
+    """step on an instance that init did not accept: ERR_PARAM and u = 0."""
+    assert_error(api, api.step(c, *nominal(cfg)), "ERR_PARAM")
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, NAN, INF, -INF], ids=str)
+@pytest.mark.parametrize("field", POSITIVE_PARAMS, ids=field_id)
+def test_init_rejects_nonpositive(api, cfg, field, value):
+    c = api.new(cfg)  # a working instance, which the failed init must disable
+    assert api.step(c, *nominal(cfg)).status == api.code("OK")
+    p = api.params(cfg)
+    set_param(p, field, value)
+    assert api.init(c, p) == api.code("ERR_PARAM")
+    assert_refused(api, c, cfg)
+
+
+@pytest.mark.parametrize("field", [("kb", 0), ("kb", 1), ("kb", 2)], ids=field_id)
+def test_init_rejects_overflowing_derived_constant(api, cfg, field):
+    p = api.params(cfg)
+    set_param(p, field, float(np.finfo(api.build.real).max) / 2)  # finite, but kb^2 = inf
+    c = api.instance()
+    assert api.init(c, p) == api.code("ERR_PARAM")
+    assert_refused(api, c, cfg)
+
+
+@pytest.mark.parametrize("value", [-1.0, -1e-3, NAN, INF, -INF], ids=str)
+def test_init_rejects_bad_u_max(api, cfg, value):
+    p = api.params(cfg)
+    p.u_max = value
+    c = api.instance()
+    assert api.init(c, p) == api.code("ERR_PARAM")
+    assert_refused(api, c, cfg)
+
+
+def test_init_accepts_u_max_zero_as_no_limit(api, cfg):
+    p = api.params(cfg)
+    p.u_max = 0.0
+    c = api.instance()
+    assert api.init(c, p) == api.code("OK")
+    r = api.step(c, *nominal(cfg))
+    assert r.status == api.code("OK") and r.u != 0.0
+
+
+@pytest.mark.parametrize("value", [NAN, INF, -INF], ids=["nan", "+inf", "-inf"])
+@pytest.mark.parametrize("index", range(5))
+@pytest.mark.parametrize("name", ["W1_0", "W2_0"])
+def test_init_rejects_nonfinite_initial_weight(api, cfg, name, index, value):
+    p = api.params(cfg)
+    getattr(p, name)[index] = value
+    c = api.instance()
+    assert api.init(c, p) == api.code("ERR_PARAM")
+    assert_refused(api, c, cfg)
+
+
+def test_init_null_pointers(api, cfg):
+    assert api.init(api.ffi.NULL, api.params(cfg)) == api.code("ERR_PARAM")
+    c = api.new(cfg)
+    assert api.init(c, api.ffi.NULL) == api.code("ERR_PARAM")
+    assert_refused(api, c, cfg)
+
+
+def test_never_initialised_instance_is_refused(api, cfg):
+    c = api.instance()  # ffi.new zeroes it
+    assert_refused(api, c, cfg)
+    api.reset(c)  # ignored: the weights stay as they are
+    assert all(w == 0.0 for w in (*c.W1, *c.W2))
+
+
+def test_step_null_pointers(api, cfg):
+    ffi = api.ffi
+    c = api.new(cfg)
+    inp = api.new_input(*nominal(cfg))
+    for instance, given in ((ffi.NULL, inp), (c, ffi.NULL)):
+        out = api.new_output()
+        assert api.raw_step(instance, given, out) == api.code("ERR_PARAM")
+        assert out.u == 0.0 and all(math.isfinite(v) for v in out.z)
+    assert api.raw_step(c, inp, ffi.NULL) == api.code("ERR_PARAM")  # must not crash
+    assert weights(c) == weights_of(cfg)
+
+
+# ---------------------------------------------------------------------------------------------
+# Recovery and reset.
+
+
+def nan_in_x(cfg, x, yd):
+    x[1] = NAN
+
+
+def inf_in_yd(cfg, x, yd):
+    yd[3] = -INF
+
+
+def past_pressure(cfg, x, yd):
+    x[2] = 2.0 * cfg.plant.x3_of_supply
+
+
+def past_barrier(cfg, x, yd):
+    x[0] = yd[0] - 1.5 * cfg.controller.kb[0]
+
+
+FAULTS = {
+    "nan-x": (nan_in_x, "ERR_NONFINITE"),
+    "inf-yd": (inf_in_yd, "ERR_NONFINITE"),
+    "pressure": (past_pressure, "ERR_PRESSURE"),
+    "barrier": (past_barrier, "ERR_BARRIER"),
+}
+
+
+@pytest.mark.parametrize("fault", list(FAULTS))
+def test_recovery_after_fault(api, cfg, fault):
+    """A faulty sample leaves no trace: later steps equal those of a controller never faulted."""
+    inject, expected = FAULTS[fault]
+    faulted, clean = api.new(cfg), api.new(cfg)
+    ts = [k * cfg.controller.Ts for k in range(8)]
+    for k, t in enumerate(ts):
+        if k == 4:
+            x, yd = nominal(cfg, t)
+            inject(cfg, x, yd)
+            before = weights(faulted)
+            assert_error(api, api.step(faulted, x, yd), expected)
+            assert weights(faulted) == before
+        a, b = api.step(faulted, *nominal(cfg, t)), api.step(clean, *nominal(cfg, t))
+        assert a.status == b.status == api.code("OK")
+        assert (a.u, a.z) == (b.u, b.z)
+        assert weights(faulted) == weights(clean)
+
+
+def test_reset_restores_initial_weights(api, cfg):
+    c = warmed(api, cfg, steps=5)
+    fresh = api.new(cfg)
+    expected = weights(fresh)
+    api.reset(c)
+    assert weights(c) == expected
+    x, yd = nominal(cfg)
+    a, b = api.step(c, x, yd), api.step(fresh, x, yd)
+    assert (a.status, a.u, a.z) == (b.status, b.u, b.z)
+    assert weights(c) == weights(fresh)
+
+
+def test_reset_uses_params_given_to_init(api, cfg):
+    p = api.params(cfg)
+    p.W1_0 = [0.5, -1.5, 2.5, -3.5, 4.5]
+    c = api.new(cfg, p)
+    p.W1_0 = [9.0] * 5  # init copied the parameters: later edits must not leak in
+    api.step(c, *nominal(cfg))
+    api.reset(c)
+    assert list(c.W1) == [0.5, -1.5, 2.5, -3.5, 4.5]
+
+
+def test_reset_null_does_not_crash(api):
+    api.reset(api.ffi.NULL)
+
+
+# ---------------------------------------------------------------------------------------------
+# params_default carries the config the code was generated from.
+
+
+def param_fields(api: Api) -> list[str]:
+    return [name for name, _ in api.ffi.typeof(f"{api.build.prefix}params_t").fields]
+
+
+def as_list(value) -> list[float]:
+    return [float(v) for v in value] if not isinstance(value, (int, float)) else [float(value)]
+
+
+def test_params_default_equals_config(api, cfg):
+    ffi = api.ffi
+    defaults = ffi.new(f"{api.build.prefix}params_t *")
+    api.params_default(defaults)
+    config = fill_params(ffi, DOUBLE.prefix, cfg)  # the config's values as doubles
+    real = api.build.real
+    fields = param_fields(api)
+    assert set(fields) == set(param_fields(Api(ffi, api.lib, DOUBLE)))
+    for name in fields:
+        expected = [float(real(v)) for v in as_list(getattr(config, name))]
+        got = as_list(getattr(defaults, name))
+        assert [v.hex() for v in got] == [v.hex() for v in expected], name
