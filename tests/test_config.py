@@ -6,9 +6,9 @@ import copy
 import tomllib
 
 import pytest
-from conftest import REPO
 
 from codegen import config
+from conftest import REPO
 
 PAPER = REPO / "configs" / "paper.toml"
 AS_PRINTED = REPO / "configs" / "paper_as_printed.toml"

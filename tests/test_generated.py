@@ -7,10 +7,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import REPO, require_tool
 
 from codegen import emit
 from codegen.__main__ import main as codegen_main
+from conftest import REPO, require_tool
 
 GENERATED = REPO / "generated"
 SOURCES = sorted(p.name for p in GENERATED.glob("*.c"))

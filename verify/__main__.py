@@ -23,11 +23,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
     ap.add_argument("--generated", type=Path, default=Path("generated"))
     ap.add_argument("--points", type=int, default=N_POINTS)
+    ap.add_argument(
+        "--cache", type=Path, default=None, help="cffi build folder (default: user cache)"
+    )
     args = ap.parse_args(argv)
     try:
         cfg = config.load(args.config)
         print(f"building {args.generated} with cffi ...", flush=True)
-        ffi, lib = build.build(args.generated)
+        ffi, lib = build.build(args.generated, args.cache)
     except (ValueError, build.BuildError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,66 @@
+"""The cffi build: cached by content, loud on compiler errors; `make verify` can fail."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from conftest import REPO
+from verify import build
+from verify.__main__ import main as verify_main
+
+GENERATED = REPO / "generated"
+
+
+def test_build_is_cached_by_content(tmp_path):
+    _, lib1 = build.build(GENERATED, tmp_path)
+    built = sorted(p.name for p in tmp_path.iterdir())
+    _, lib2 = build.build(GENERATED, tmp_path)
+    assert lib2 is lib1  # same content hash: same module, nothing rebuilt
+    assert sorted(p.name for p in tmp_path.iterdir()) == built
+
+
+def test_changed_source_gets_a_new_module(tmp_path):
+    gen = tmp_path / "generated"
+    shutil.copytree(GENERATED, gen)
+    _, lib_a = build.build(gen, tmp_path / "cache")
+    with (gen / "ehs_ctrl.c").open("a") as fh:
+        fh.write("\n/* changed */\n")
+    _, lib_b = build.build(gen, tmp_path / "cache")
+    assert lib_a is not lib_b
+    assert len(list((tmp_path / "cache").iterdir())) == 2
+
+
+def test_compile_error_carries_the_compilers_stderr(tmp_path):
+    gen = tmp_path / "generated"
+    shutil.copytree(GENERATED, gen)
+    with (gen / "ehs_plant.c").open("a") as fh:
+        fh.write("\nint broken(void) { return undeclared_symbol; }\n")
+    with pytest.raises(build.BuildError, match="undeclared_symbol"):
+        build.build(gen, tmp_path / "cache")
+
+
+def test_missing_generated_files_are_named(tmp_path):
+    with pytest.raises(build.BuildError, match=r"ehs_ctrl\.c"):
+        build.build(tmp_path, tmp_path / "cache")
+
+
+def test_verify_passes_on_the_default_scenario(tmp_path, capsys):
+    args = ["--points", "300", "--generated", str(GENERATED), "--cache", str(tmp_path)]
+    assert verify_main(args) == 0
+    assert "0 failed" in capsys.readouterr().out
+
+
+def test_verify_fails_when_the_c_disagrees(tmp_path, capsys):
+    """A gain changed in the C by hand: the back-to-back checks must catch it."""
+    gen = tmp_path / "generated"
+    shutil.copytree(GENERATED, gen)
+    src = (gen / "ehs_ctrl.c").read_text()
+    edited = src.replace("k[i] = p->c[i];", "k[i] = p->c[i] * 1.001;")
+    assert edited != src
+    (gen / "ehs_ctrl.c").write_text(edited)
+    args = ["--points", "300", "--generated", str(gen), "--cache", str(tmp_path / "cache")]
+    assert verify_main(args) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out
