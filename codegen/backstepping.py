@@ -71,6 +71,23 @@ def kernel_params(cfg: Config) -> list[float]:
     ]
 
 
+@dataclass(frozen=True)
+class Form:
+    """How Xi, the known part of d alpha_{n-1}/dt in the last step, is written and entered.
+
+    ``DERIVED`` is what the Lyapunov argument gives; ``PRINTED`` is (34) as the paper prints
+    it. Each flag is separate so that the effect of each misprint can be shown on its own.
+    """
+
+    xi_sign: int = 1  # u = (1/g)[... + xi_sign * Xi]; (34) has the opposite sign
+    weights_by_rate: bool = True  # (d alpha/d W) dW/dt; (34) prints (d alpha/d W) W
+    top_reference: bool = True  # keep (d alpha/d y_d^(k)) y_d^(k+1) for the highest k read
+
+
+DERIVED = Form()
+PRINTED = Form(xi_sign=-1, weights_by_rate=False, top_reference=False)
+
+
 @dataclass
 class Network:
     """An RBF network learning the uncertainty of one chain state."""
@@ -133,6 +150,7 @@ def _known_rate(
     laws: dict[str, ca.SX],
     label: str,
     terms: dict[str, ca.SX],
+    form: Form = DERIVED,
 ) -> ca.SX:
     """[d alpha/dt]_known: every signal alpha depends on contributes its term (27).
 
@@ -154,10 +172,13 @@ def _known_rate(
     for net in nets:
         d = ca.jacobian(alpha, net.weights)
         terms[f"d{label}_d{net.name}"] = d
-        rate += ca.mtimes(d, laws[net.name])
+        rate += ca.mtimes(d, laws[net.name] if form.weights_by_rate else net.weights)
+    top = max((k for k in range(N_DERIVATIVES) if ca.depends_on(alpha, yd[k])), default=-1)
     for k in range(N_DERIVATIVES):
         d = ca.jacobian(alpha, yd[k])
         terms[f"d{label}_dyd{k}"] = d
+        if k == top and not form.top_reference:
+            continue
         if k + 1 < N_DERIVATIVES:
             rate += d * yd[k + 1]
         elif ca.depends_on(alpha, yd[k]):
@@ -165,7 +186,7 @@ def _known_rate(
     return rate
 
 
-def derive(cfg: Config, barrier: str | None = None) -> Law:
+def derive(cfg: Config, barrier: str | None = None, form: Form = DERIVED) -> Law:
     """Derive the EHS controller of the config, with the log BLF or the quadratic V.
 
     Parameters
@@ -175,6 +196,9 @@ def derive(cfg: Config, barrier: str | None = None) -> Law:
         gains, bounds and plant nominals are symbols of the kernel parameter vector ``k``.
     barrier : {"log", "quadratic"}, optional
         Defaults to ``cfg.controller.barrier``.
+    form : Form
+        ``DERIVED`` (default) or ``PRINTED``, the paper's (34) with its misprints, to show
+        their effect.
     """
     barrier = barrier or cfg.controller.barrier
     if barrier not in BARRIERS:
@@ -211,7 +235,13 @@ def derive(cfg: Config, barrier: str | None = None) -> Law:
         mu = 1 / (step.kb_sq - zi**2) if barrier == "log" else 1
         xi = mu * zi
         terms[f"z{n}"], terms[f"xi{n}"] = zi, xi
-        known = _known_rate(alpha, x, 3, yd, done_nets, laws, f"alpha{i}", terms) if i else yd[1]
+        last = n == len(chain)
+        step_form = form if last else DERIVED
+        known = (
+            _known_rate(alpha, x, 3, yd, done_nets, laws, f"alpha{i}", terms, step_form)
+            if i
+            else yd[1]
+        )
         # Young's inequality on every unknown term of d alpha_{i-1}/dt: (d alpha/d x_j)(phi_j+d_j)
         robust = 0
         for net_step in chain[:i]:
@@ -219,7 +249,7 @@ def derive(cfg: Config, barrier: str | None = None) -> Law:
                 d = terms[f"dalpha{i}_dx{net_step.state + 1}"]
                 s = net_step.network.basis
                 robust += xi * d**2 * (1 + ca.dot(s, s) / 2)
-        v = -step.c * zi + known - robust
+        v = -step.c * zi + step_form.xi_sign * (known - robust)
         if xi_prev is not None:
             v -= xi_prev / mu
         if step.network is not None:
@@ -230,7 +260,7 @@ def derive(cfg: Config, barrier: str | None = None) -> Law:
             done_nets.append(net)
         if i > 0:
             terms[f"dalpha{i}_known"] = known
-        if n < len(chain):
+        if not last:
             alpha = v
             terms[f"alpha{n}"] = alpha
         else:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from verify import simulate
+from verify import tolerances as tol
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,7 @@ def test_simulator_plant_matches_reference_plant(cfg, clib):
         out = ffi.new("double[3]")
         lib.ehs_plant_rhs(ffi.new("double[3]", list(x)), u, t, pp, out)
         np.testing.assert_allclose(
-            list(out), reference.plant_rhs(cfg, x, u, t), rtol=1e-12, atol=1e-9
+            list(out), reference.plant_rhs(cfg, x, u, t), rtol=tol.PLANT_RTOL, atol=tol.PLANT_ATOL
         )
 
 
@@ -83,5 +84,8 @@ def test_simulator_reference_matches_reference_signal(cfg, clib):
         yd = ffi.new("double[4]")
         lib.ehs_reference(t, yd)
         np.testing.assert_allclose(
-            list(yd), reference.reference_signal(cfg, t), rtol=1e-13, atol=1e-15
+            list(yd),
+            reference.reference_signal(cfg, t),
+            rtol=tol.REFERENCE_RTOL,
+            atol=tol.REFERENCE_ATOL,
         )

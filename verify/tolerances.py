@@ -26,6 +26,15 @@ C_VS_REFERENCE = 1e-12
 # normwise (`make verify` prints the measured value); the bound allows another factor 10.
 F32_VS_DOUBLE = 1e-4
 
+# dV/dt against the derivation's exact prediction (verify.lyapunov), relative to max|dV/dt|:
+# two AD evaluations of one expression in double; measured ~6e-16.
+LYAPUNOV_IDENTITY = 1e-12
+
+# The generated C plant and reference y_d against the numpy ones of verify.reference: same
+# formulas, different evaluation order; relative, with an absolute floor for values near 0.
+PLANT_RTOL, PLANT_ATOL = 1e-12, 1e-9
+REFERENCE_RTOL, REFERENCE_ATOL = 1e-13, 1e-15
+
 # Sampled points stay this far inside each barrier: |z_i| <= BARRIER_FILL * kb_i.
 BARRIER_FILL = 0.95
 
