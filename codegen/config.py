@@ -150,8 +150,9 @@ class Config:
     simulation: Simulation
 
     def canonical_json(self) -> str:
-        """Stable text of every value; its hash goes into the generated banner."""
-        return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+        """Stable text of every value (not the file's name); its hash goes into the banner."""
+        values = {k: v for k, v in asdict(self).items() if k != "name"}
+        return json.dumps(values, sort_keys=True, separators=(",", ":"))
 
     def digest(self) -> str:
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()
@@ -386,17 +387,27 @@ def _check(cfg: Config, errors: list[str]) -> None:
     non_negative("controller.u_max", ct.u_max)
     for i, v in enumerate(cfg.kc):
         positive(f"constraints.kc[{i}]", v)
-    positive("rbf.s1.width", cfg.rbf1.width)
-    for i, v in enumerate(cfg.rbf2.widths):
-        positive(f"rbf.s2.widths[{i}]", v)
+    # width^2 and 1/width^2 enter the kernel and must fit the float build.
+    widths = [("rbf.s1.width", cfg.rbf1.width)]
+    widths += [(f"rbf.s2.widths[{i}]", v) for i, v in enumerate(cfg.rbf2.widths)]
+    for path, w in widths:
+        if not 1e-18 <= w <= 1e18:
+            errors.append(
+                f"{path} = {w!r}: must lie in [1e-18, 1e18] (width^2 and 1/width^2 must fit"
+                " a float)"
+            )
     for j, t in enumerate(cfg.reference.terms):
-        non_negative(f"reference.terms[{j}].omega", t.omega)
+        if not 0 <= t.omega <= 1e6:
+            errors.append(
+                f"reference.terms[{j}].omega = {t.omega!r}: must lie in [0, 1e6] rad/s"
+                " (y_d''' grows as omega^3)"
+            )
     positive("simulation.duration", cfg.simulation.duration)
     if cfg.simulation.substeps < 1:
         errors.append(f"simulation.substeps = {cfg.simulation.substeps}: must be >= 1")
 
     # Assumption 1: |y_d| <= A0 < kc1. A0 is the sup-bound sum|a_k|.
-    a0 = cfg.reference.bounds[0]
+    a0 = sum(abs(t.amplitude) for t in cfg.reference.terms)
     if not a0 < cfg.kc[0]:
         errors.append(
             f"constraints.kc[0] = {cfg.kc[0]!r}: Assumption 1 needs A0 = max|y_d| = {a0!r} < kc1"
@@ -408,6 +419,21 @@ def _check(cfg: Config, errors: list[str]) -> None:
             f" must be <= kc1 = {cfg.kc[0]!r}"
             " (the proof of Theorem 1 takes kc1 = kb1 + A0)"
         )
+    # Each network must respond over the whole box it is meant to learn: the intervals
+    # [o_j - width, o_j + width] (where s_j > exp(-1)) of its nodes cover [-kc_i, kc_i].
+    covered = [
+        ("rbf.s1", "x2", [o for o in cfg.rbf1.centres], cfg.rbf1.width, cfg.kc[1]),
+        ("rbf.s2", "x2", [o for o, _ in cfg.rbf2.centres], cfg.rbf2.widths[0], cfg.kc[1]),
+        ("rbf.s2", "x3", [q for _, q in cfg.rbf2.centres], cfg.rbf2.widths[1], cfg.kc[2]),
+    ]
+    for path, state, centres, w, kc in covered:
+        gap = _uncovered(sorted(centres), w, kc)
+        if gap is not None:
+            errors.append(
+                f"{path}.centres: nodes o +- width (width = {w!r}) leave {state} in"
+                f" [{gap[0]:.6g}, {gap[1]:.6g}] uncovered, inside its bound +-{kc:.6g}:"
+                " the network barely responds there"
+            )
     x0 = cfg.initial.x
     for i in range(3):
         if not abs(x0[i]) < cfg.kc[i]:
@@ -448,6 +474,18 @@ def _check(cfg: Config, errors: list[str]) -> None:
                 )
 
 
+def _uncovered(centres: list[float], w: float, kc: float) -> tuple[float, float] | None:
+    """The first stretch of [-kc, kc] outside every [o - w, o + w], or None."""
+    reach = -kc
+    for o in centres:
+        if o - w > reach:
+            return reach, min(o - w, kc)
+        reach = max(reach, o + w)
+        if reach >= kc:
+            return None
+    return (reach, kc) if reach < kc else None
+
+
 def load(path: str | Path) -> Config:
     """Read and validate a scenario file.
 
@@ -472,7 +510,10 @@ def from_dict(raw: dict, name: str = "config", source: str = "<dict>") -> Config
     rd = _Reader()
     cfg = _parse(raw, rd, name)
     if not rd.errors:
-        _check(cfg, rd.errors)
+        try:
+            _check(cfg, rd.errors)
+        except ArithmeticError as e:  # a value so extreme that checking it overflowed
+            rd.errors.append(f"a value is out of any usable range (checking it raised {e!r})")
     if rd.errors:
         raise ConfigError(source, rd.errors)
     return cfg

@@ -28,6 +28,12 @@ class RealType:
         if not np.isfinite(v):
             raise ValueError(f"constant {v!r} is not finite: it cannot be printed as a C literal")
         if self.name == "float":
+            lo, hi = float(np.finfo(np.float32).tiny), float(np.finfo(np.float32).max)
+            if v != 0 and not lo <= abs(v) <= hi:
+                raise ValueError(
+                    f"constant {v!r} does not fit a normal float (|v| must lie in"
+                    f" [{lo:.3g}, {hi:.3g}]): the float build cannot represent it"
+                )
             # Shortest text that rounds back to the same float32.
             text = np.format_float_scientific(np.float32(v), unique=True, trim="0", exp_digits=2)
         else:

@@ -15,6 +15,7 @@ from pathlib import Path
 from string import Template
 
 import casadi as ca
+import numpy as np
 
 from codegen import __version__
 from codegen.backstepping import KERNEL_PARAM_NAMES, derive
@@ -72,19 +73,62 @@ def _law_kernel(cfg: Config, build: Build) -> str:
     return print_function(f, f"{build.prefix}kernel_law", build.real, f"{build.prefix}real")
 
 
+def _field_literal(real: RealType, field: str, v: float) -> str:
+    """A config value as a literal; an error names the config field it came from."""
+    try:
+        return real.literal(v)
+    except ValueError as e:
+        raise ValueError(f"{field} = {v!r}: {e}") from e
+
+
 def _defaults(cfg: Config, real: RealType) -> str:
     ct, pl = cfg.controller, cfg.plant
-    rows = []
-    for field, vals in (("c", ct.c), ("kb", ct.kb), ("sigma", ct.sigma), ("tau", ct.tau)):
-        rows += [f"    p->{field}[{i}] = {real.literal(v)};" for i, v in enumerate(vals)]
-    rows += [f"    p->Ts = {real.literal(ct.Ts)};", f"    p->u_max = {real.literal(ct.u_max)};"]
-    for name in ("J", "Dm", "beta_e", "Vt", "kt", "Ps"):
-        rows.append(f"    p->{name} = {real.literal(getattr(pl, name))};")
-    return "\n".join(rows)
+    fields = [
+        *((f"c[{i}]", f"controller.c[{i}]", v) for i, v in enumerate(ct.c)),
+        *((f"kb[{i}]", f"controller.kb[{i}]", v) for i, v in enumerate(ct.kb)),
+        *((f"sigma[{i}]", f"1/controller.sigma_inv[{i}]", v) for i, v in enumerate(ct.sigma)),
+        *((f"tau[{i}]", f"controller.tau[{i}]", v) for i, v in enumerate(ct.tau)),
+        ("Ts", "controller.Ts", ct.Ts),
+        ("u_max", "controller.u_max", ct.u_max),
+        *((n, f"plant.{n}", getattr(pl, n)) for n in ("J", "Dm", "beta_e", "Vt", "kt", "Ps")),
+    ]
+    return "\n".join(
+        f"    p->{member} = {_field_literal(real, source, v)};" for member, source, v in fields
+    )
+
+
+def check_init_accepts_defaults(cfg: Config, real: RealType) -> None:
+    """Raise ValueError unless the C init, in this real type, accepts the config's defaults.
+
+    Mirrors init's arithmetic (ctrl.c.in) in numpy's matching dtype: a config whose kb^2,
+    1/sigma or g's gain overflows or underflows in float would give firmware that refuses to
+    start.
+    """
+    dt = np.float32 if real.name == "float" else np.float64
+    ct, pl = cfg.controller, cfg.plant
+    with np.errstate(all="ignore"):
+        P = {n: dt(getattr(pl, n)) for n in ("J", "Dm", "beta_e", "Vt", "kt", "Ps")}
+        derived = {
+            **{f"kb{i + 1}^2": dt(kb) * dt(kb) for i, kb in enumerate(ct.kb)},
+            **{f"1/sigma{i + 1}": dt(1) / dt(s) for i, s in enumerate(ct.sigma)},
+            "g0 = 4 Dm beta_e kt / (J Vt)": dt(4)
+            * P["Dm"]
+            * P["beta_e"]
+            * P["kt"]
+            / (P["J"] * P["Vt"]),
+            "J/Dm": P["J"] / P["Dm"],
+        }
+    bad = [f"{name} = {v!r}" for name, v in derived.items() if not (np.isfinite(v) and v > 0)]
+    if bad:
+        raise ValueError(
+            f"{cfg.name}: the {real.name} build's init would reject these defaults, since"
+            f" {', '.join(bad)} (must be finite and > 0 in {real.name})"
+        )
 
 
 def render_controller(cfg: Config, build: Build) -> dict[str, str]:
     """Header and source of one controller build, as {file name: text}."""
+    check_init_accepts_defaults(cfg, build.real)
     lit = build.real.literal
     # Before the finiteness check: at |z_i| = kb_i the next z is 1/0, and that is a barrier
     # fault, not a numerical one. An infinite z_i is past its barrier too; only NaN is not.
@@ -123,8 +167,12 @@ def render_controller(cfg: Config, build: Build) -> dict[str, str]:
         one=lit(1.0),
         four=lit(4.0),
         fabs=build.real.call("fabs"),
-        W1_0=", ".join(lit(v) for v in cfg.initial.W1),
-        W2_0=", ".join(lit(v) for v in cfg.initial.W2),
+        W1_0=", ".join(
+            _field_literal(build.real, f"initial.W1[{i}]", v) for i, v in enumerate(cfg.initial.W1)
+        ),
+        W2_0=", ".join(
+            _field_literal(build.real, f"initial.W2[{i}]", v) for i, v in enumerate(cfg.initial.W2)
+        ),
         defaults=_defaults(cfg, build.real),
         barrier_check=barrier_check,
     )

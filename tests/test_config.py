@@ -40,7 +40,9 @@ def test_paper_as_printed_is_rejected_with_every_reason():
     # kc3 = 18000 and x3(0) = 10000 are load pressures above the supply: g in (9) undefined.
     assert any(r.startswith("constraints.kc[2] = 18000.0") and "supply" in r for r in found)
     assert any(r.startswith("initial.x[2] = 10000.0") and "supply" in r for r in found)
-    assert len(found) == 2, found
+    # network 2's centres on [-2, 2] leave x3 (bound 18000) uncovered
+    assert any(r.startswith("rbf.s2.centres") and "x3" in r for r in found)
+    assert len(found) == 3, found
 
 
 def test_digest_is_stable_and_value_sensitive(cfg, raw):
@@ -91,6 +93,27 @@ def test_initial_state_outside_its_barrier(raw, i, value):
         raw["controller"]["kb"][2] = 1000.0
     found = reasons(raw)
     assert any(f"z{i + 1}(0)" in r and "outside its barrier" in r for r in found), found
+
+
+@pytest.mark.parametrize(
+    "table, key, value, state",
+    [("s1", "width", 0.05, "x2"), ("s2", "widths", [0.3490658503988659, 10.0], "x3")],
+)
+def test_rbf_nodes_must_cover_the_state_bounds(raw, table, key, value, state):
+    raw["rbf"][table][key] = value
+    found = reasons(raw)
+    assert any(r.startswith(f"rbf.{table}.centres") and state in r for r in found), found
+
+
+@pytest.mark.parametrize("width", [1e-25, 1e25])
+def test_rbf_width_must_fit_a_float(raw, width):
+    raw["rbf"]["s1"]["width"] = width
+    assert any(r.startswith(f"rbf.s1.width = {width!r}") for r in reasons(raw))
+
+
+def test_reference_frequency_range(raw):
+    raw["reference"]["terms"][0]["omega"] = 1e110
+    assert any(r.startswith("reference.terms[0].omega = 1e+110") for r in reasons(raw))
 
 
 def test_kb1_wider_than_kc1_minus_a0(raw):

@@ -8,22 +8,48 @@ quadratic build (no barrier) only where it must behave differently.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
+from codegen import config
+from conftest import REPO
 from verify.reference import controller, reference_signal
 from verify.simulate import fill_params
 
 NAN, INF = math.nan, math.inf
-STATUS_NAMES = ("OK", "SATURATED", "ERR_PARAM", "ERR_NONFINITE", "ERR_BARRIER", "ERR_PRESSURE",
-                "ERR_NUMERIC")  # fmt: skip
+STATUS_NAMES = (
+    "OK",
+    "SATURATED",
+    "ERR_PARAM",
+    "ERR_NONFINITE",
+    "ERR_BARRIER",
+    "ERR_PRESSURE",
+    "ERR_NUMERIC",
+)
 INPUT_FIELDS = [("x", 0), ("x", 1), ("x", 2), ("yd", 0), ("yd", 1), ("yd", 2), ("yd", 3)]
-POSITIVE_PARAMS = [("c", 0), ("c", 1), ("c", 2), ("kb", 0), ("kb", 1), ("kb", 2), ("sigma", 0),
-                   ("sigma", 1), ("tau", 0), ("tau", 1), ("Ts", None), ("J", None), ("Dm", None),
-                   ("beta_e", None), ("Vt", None), ("kt", None), ("Ps", None)]  # fmt: skip
+POSITIVE_PARAMS = [
+    ("c", 0),
+    ("c", 1),
+    ("c", 2),
+    ("kb", 0),
+    ("kb", 1),
+    ("kb", 2),
+    ("sigma", 0),
+    ("sigma", 1),
+    ("tau", 0),
+    ("tau", 1),
+    ("Ts", None),
+    ("J", None),
+    ("Dm", None),
+    ("beta_e", None),
+    ("Vt", None),
+    ("kt", None),
+    ("Ps", None),
+]
 
 
 def field_id(field) -> str:
@@ -136,6 +162,20 @@ def assert_error(api: Api, r: Result, name: str) -> None:
     assert r.status == api.code(name), f"status {r.status}, expected {name}"
     assert r.u == 0.0
     assert all(math.isfinite(v) for v in r.z), r.z
+
+
+@pytest.fixture(scope="module")
+def shipped_cfg():
+    return config.load(REPO / "configs" / "paper.toml")
+
+
+@pytest.fixture(scope="module")
+def cfg(shipped_cfg):
+    """The shipped config without its valve limit, so each status is the fault's own (tests of
+    saturation set u_max themselves)."""
+    return dataclasses.replace(
+        shipped_cfg, controller=dataclasses.replace(shipped_cfg.controller, u_max=0.0)
+    )
 
 
 @pytest.fixture(params=[DOUBLE, F32], ids=lambda b: b.name)
@@ -608,15 +648,54 @@ def as_list(value) -> list[float]:
     return [float(v) for v in value] if not isinstance(value, (int, float)) else [float(value)]
 
 
-def test_params_default_equals_config(api, cfg):
+def test_params_default_equals_config(api, shipped_cfg):
     ffi = api.ffi
     defaults = ffi.new(f"{api.build.prefix}params_t *")
     api.params_default(defaults)
-    config = fill_params(ffi, DOUBLE.prefix, cfg)  # the config's values as doubles
+    expected_params = fill_params(ffi, DOUBLE.prefix, shipped_cfg)  # as doubles
     real = api.build.real
     fields = param_fields(api)
     assert set(fields) == set(param_fields(Api(ffi, api.lib, DOUBLE)))
     for name in fields:
-        expected = [float(real(v)) for v in as_list(getattr(config, name))]
+        expected = [float(real(v)) for v in as_list(getattr(expected_params, name))]
         got = as_list(getattr(defaults, name))
         assert [v.hex() for v in got] == [v.hex() for v in expected], name
+
+
+# ---------------------------------------------------------------------------------------------
+# Near the supply pressure g(x3, u) -> 0 and u = v/g grows without bound: u_max must hold it.
+
+
+def near_supply_state(cfg) -> tuple[list[float], list[float]]:
+    """A state inside every barrier with the load pressure 1 ppm below the supply."""
+    yd = reference_signal(cfg, 0.0)
+    kb = np.asarray(cfg.controller.kb)
+    z1, z2 = (
+        g.ravel()
+        for g in np.meshgrid(
+            np.linspace(-0.95, 0.95, 39) * kb[0], np.linspace(-0.99, 0.99, 199) * kb[1]
+        )
+    )
+    x = np.column_stack(
+        [
+            yd[0] + z1,
+            yd[1] - cfg.controller.c[0] * z1 + z2,
+            np.full_like(z1, cfg.plant.x3_of_supply * (1 - 1e-6)),
+        ]
+    )
+    n = len(x)
+    W1, W2 = np.tile(cfg.initial.W1, (n, 1)), np.tile(cfg.initial.W2, (n, 1))
+    z = controller(cfg, x, np.tile(yd, (n, 1)), W1, W2)["z"]
+    inside = np.nonzero(np.all(np.abs(z) < 0.99 * kb, axis=1))[0]
+    assert len(inside), "no in-barrier state near the supply pressure"
+    return [float(v) for v in x[inside[0]]], list(yd)
+
+
+def test_u_stays_within_u_max_near_the_supply(api, cfg, shipped_cfg):
+    x, yd = near_supply_state(cfg)
+    unlimited = api.step(api.new(cfg), x, yd)
+    assert unlimited.status == api.code("OK")
+    assert abs(unlimited.u) > 1e3  # what the law asks for here, unlimited
+    r = api.step(api.new(shipped_cfg), x, yd)  # the shipped u_max
+    assert r.status == api.code("SATURATED")
+    assert abs(r.u) == shipped_cfg.controller.u_max > 0

@@ -17,10 +17,12 @@ def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.
     """One ``step`` per point from the point's weights; also returns each step's status.
 
     The instance runs with Ts = 1 s so that the weight change of one step *is* dW/dt (the law
-    does not depend on Ts); every other parameter is the config's.
+    does not depend on Ts) and without saturation, so u is the law's own; every other
+    parameter is the config's.
     """
     p = fill_params(ffi, prefix, cfg)
     p.Ts = 1.0
+    p.u_max = 0.0
     c = ffi.new(f"{prefix}t *")
     if getattr(lib, f"{prefix}init")(c, p) != 0:
         raise ValueError(f"{prefix}init rejected the parameters of {cfg.name}")
