@@ -19,7 +19,7 @@ for the quadratic V_i = z_i^2/2 of the comparison controller), the Lyapunov argu
 and sets alpha_i = v_i, or at the last step g(x, u) u = v_n. The partial derivatives come from
 CasADi AD, never typed in by hand.
 
-Differences from the print, all kept as derived (see docs/):
+Differences from the print, all kept as derived (README, "The paper, checked"):
 - (34) prints Xi with (d alpha2/d W1) * W1; the derivation needs (d alpha2/d W1) * dW1/dt.
 - alpha2 reads y_d'' (through d alpha1/dt), so Xi needs (d alpha2/d y_d'') y_d'''; (34) drops it.
 - (34) is u = -(1/g)[... + Xi] with Xi = [d alpha2/dt]_known - robust; cancelling -d alpha2/dt

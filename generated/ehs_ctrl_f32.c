@@ -6,6 +6,12 @@
 
 #include <math.h>
 
+/* The fault checks rely on isfinite/isnan; -ffast-math (-ffinite-math-only, -Ofast) lets the
+ * compiler assume every value is finite and delete them. */
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "ehs_ctrl_f32_: do not compile with -ffinite-math-only / -ffast-math: the NaN/Inf checks would be removed"
+#endif
+
 #define READY_MARK 0x45485331UL  /* "EHS1": an instance that passed init */
 
 /* ---- kernel: (x, yd, W1, W2, k) -> (u unsaturated, z, dW1/dt, dW2/dt), printed by codegen ---- */

@@ -6,7 +6,12 @@
  * electro-hydraulic rotary actuator (Jiang, Sui & Tong 2022), double build.
  *
  * Shaped like CMSIS-DSP's controller functions: one instance struct, init / reset / step.
- * No malloc, no stdio, no mutable globals; C99. Units: SI and radians.
+ * No malloc, no stdio, no mutable globals; C99. Units: SI and radians. Do not compile with
+ * -ffast-math: it would remove the NaN/Inf checks (the source refuses it with #error).
+ *
+ * Checked at run time: finite inputs, the barriers |z_i| < kb_i (log BLF build), the load
+ * pressure |J x3 / Dm| < Ps. Not checked: the state bounds |x_i| < kc_i themselves, which the
+ * barriers imply only when kc_i >= kb_i + sup|alpha_{i-1}| (see configs/paper.toml).
  *
  * Usage:
  *     ehs_ctrl_quad_params_t p;  ehs_ctrl_quad_t c;  ehs_ctrl_quad_input_t in;  ehs_ctrl_quad_output_t out;

@@ -11,6 +11,7 @@ from verify import build
 from verify.__main__ import main as verify_main
 
 GENERATED = REPO / "generated"
+CONFIG = REPO / "configs" / "paper.toml"
 
 
 def test_build_is_cached_by_content(tmp_path):
@@ -47,7 +48,16 @@ def test_missing_generated_files_are_named(tmp_path):
 
 
 def test_verify_passes_on_the_default_scenario(tmp_path, capsys):
-    args = ["--points", "300", "--generated", str(GENERATED), "--cache", str(tmp_path)]
+    args = [
+        "--points",
+        "300",
+        "--generated",
+        str(GENERATED),
+        "--cache",
+        str(tmp_path),
+        "--config",
+        str(CONFIG),
+    ]
     assert verify_main(args) == 0
     assert "0 failed" in capsys.readouterr().out
 
@@ -60,7 +70,16 @@ def test_verify_fails_when_the_c_disagrees(tmp_path, capsys):
     edited = src.replace("k[i] = p->c[i];", "k[i] = p->c[i] * 1.001;")
     assert edited != src
     (gen / "ehs_ctrl.c").write_text(edited)
-    args = ["--points", "300", "--generated", str(gen), "--cache", str(tmp_path / "cache")]
+    args = [
+        "--points",
+        "300",
+        "--generated",
+        str(gen),
+        "--cache",
+        str(tmp_path / "cache"),
+        "--config",
+        str(CONFIG),
+    ]
     assert verify_main(args) == 1
     out = capsys.readouterr().out
     assert "FAIL" in out

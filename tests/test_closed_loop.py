@@ -38,9 +38,21 @@ def test_tracks_the_reference(cfg, run):
     assert np.abs(run.z[late, 0]).max() < 0.1 * cfg.controller.kb[0]
 
 
-def test_weights_stay_bounded(run):
-    assert np.all(np.isfinite(run.W1)) and np.all(np.isfinite(run.W2))
-    assert np.abs(run.W1).max() < 1e3 and np.abs(run.W2).max() < 1e3
+def test_weights_obey_the_leakage_bound(cfg, run):
+    """From dW/dt = sigma^-1 (xi S - tau W): |W(t)| <= max(|W(0)|, sup |xi S| / tau), also for
+    the Euler step as Ts tau / sigma < 1. xi and S are recomputed here from the logged states."""
+    ct = cfg.controller
+    kb = np.asarray(ct.kb)
+    xi = run.z / (kb**2 - run.z**2)
+    x2, x3 = run.x[:, 1], run.x[:, 2]
+    S1 = np.exp(-((x2[:, None] - np.asarray(cfg.rbf1.centres)) ** 2) / cfg.rbf1.width**2)
+    c2 = np.asarray(cfg.rbf2.centres)
+    w2, w3 = cfg.rbf2.widths
+    S2 = np.exp(-((x2[:, None] - c2[:, 0]) ** 2) / w2**2 - (x3[:, None] - c2[:, 1]) ** 2 / w3**2)
+    for W, s, x, tau in ((run.W1, S1, xi[:, 1], ct.tau[0]), (run.W2, S2, xi[:, 2], ct.tau[1])):
+        assert np.all(np.isfinite(W))
+        bound = max(np.linalg.norm(W[0]), np.max(np.linalg.norm(x[:, None] * s, axis=1)) / tau)
+        assert np.linalg.norm(W, axis=1).max() <= bound * (1 + 1e-12)
 
 
 def test_two_half_runs_equal_one_full_run(cfg, clib):

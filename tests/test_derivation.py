@@ -52,14 +52,14 @@ def test_known_rate_of_alpha2_is_its_derivative_along_the_nominal_flow(cfg, law)
 
 
 def test_partials_of_alpha2_come_from_the_graph(cfg, law):
-    """Every signal alpha2 reads has its partial; alpha2 reads neither x3 nor y_d'''."""
+    """alpha2 reads x1, x2, W1, y_d, y_d', y_d'' (each has its partial in Xi) but neither x3
+    nor y_d''' (whose rates are unknown)."""
     alpha2 = law.terms["alpha2"]
     assert not ca.depends_on(alpha2, law.x[2])
     assert not ca.depends_on(alpha2, law.yd[3])
-    for name in ("x1", "x2", "W1", "yd0", "yd1", "yd2"):
-        assert f"dalpha2_d{name}" in law.terms
-    # The y_d'' partial is non-zero: the paper's Xi drops its y_d''' term.
-    assert ca.depends_on(alpha2, law.yd[2])
+    # y_d'' is read through d alpha1/dt: the paper's Xi drops the term it brings.
+    for symbol in (law.x[0], law.x[1], law.weights[0], law.yd[0], law.yd[1], law.yd[2]):
+        assert ca.depends_on(alpha2, symbol)
 
 
 def test_u_solves_its_implicit_equation(cfg, law):
@@ -82,11 +82,17 @@ def test_u_solves_its_implicit_equation(cfg, law):
     assert (u > 0).any() and (u < 0).any()  # both branches of sign(u) were exercised
 
 
-def test_barrier_choice_is_a_parameter_not_a_copy(cfg):
-    """Log and quadratic come from the same loop; near z = 0 the log BLF's xi_i = z_i/(kb^2 - z^2)
-    is the quadratic's z_i scaled by 1/kb^2, so the two laws differ."""
-    log = backstepping.derive(cfg, "log")
-    quad = backstepping.derive(cfg, "quadratic")
-    assert set(log.terms) == set(quad.terms)
+def test_barrier_choice_changes_the_law_but_not_z1(cfg):
+    """Log and quadratic come from the same loop with another barrier slot: z1 = x1 - y_d is
+    the same, u is not."""
+    pts = points.sample(cfg, 50, seed=12)
+    k = np.asarray(kernel_params(cfg))
+    out = {}
+    for barrier in ("log", "quadratic"):
+        f = backstepping.derive(cfg, barrier).function().map(len(pts))
+        u, z, _, _ = f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, k)
+        out[barrier] = (np.asarray(u).ravel(), np.asarray(z))
+    np.testing.assert_array_equal(out["log"][1][0], out["quadratic"][1][0])
+    assert np.all(out["log"][0] != out["quadratic"][0])
     with pytest.raises(ValueError, match="barrier"):
         backstepping.derive(cfg, "cubic")

@@ -67,7 +67,8 @@ def _fingerprint(generated: Path, cdef: str) -> str:
     for path in sorted([*(generated / n for n in (*HEADERS, *SOURCES)), *CSRC.glob("*")]):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     h.update(cdef.encode())
-    h.update(repr((CFLAGS, cffi.__version__, sys.version, compiler())).encode())
+    version = subprocess.run([compiler(), "--version"], capture_output=True, text=True).stdout
+    h.update(repr((CFLAGS, cffi.__version__, sys.version, compiler(), version)).encode())
     return h.hexdigest()[:16]
 
 

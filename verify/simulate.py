@@ -48,13 +48,13 @@ class Trajectory:
     W1: np.ndarray  # (n, r1) weights before the step
     W2: np.ndarray  # (n, r2)
     x_end: np.ndarray  # (3,) state after the last sample
+    x_absmax: np.ndarray  # (3,) max |x_i| over every RK4 step, between samples too
     faults: int  # samples with an error status
 
     def ratios(self, kc, kb) -> tuple[np.ndarray, np.ndarray]:
-        """max_t |x_i|/kc_i and max_t |z_i|/kb_i, each shape (3,)."""
-        return np.abs(self.x).max(axis=0) / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(
-            kb
-        )
+        """max_t |x_i|/kc_i (over every integrator step) and max_t |z_i|/kb_i, each (3,)."""
+        xmax = np.maximum(np.abs(self.x).max(axis=0), self.x_absmax)
+        return xmax / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(kb)
 
 
 def closed_loop(
@@ -95,6 +95,7 @@ def closed_loop(
     r1, r2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
     width = 13 + r1 + r2
     log = np.empty((n, width))
+    xmax = np.zeros(3)
     x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
     faults = getattr(lib, fn)(
@@ -105,6 +106,7 @@ def closed_loop(
         n,
         cfg.simulation.substeps,
         ffi.from_buffer("double[]", log),
+        ffi.from_buffer("double[]", xmax),
     )
     return Trajectory(
         t=log[:, 0],
@@ -116,5 +118,6 @@ def closed_loop(
         W1=log[:, 13 : 13 + r1],
         W2=log[:, 13 + r1 :],
         x_end=x,
+        x_absmax=xmax,
         faults=int(faults),
     )

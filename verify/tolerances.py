@@ -1,8 +1,10 @@
 """Every numerical tolerance of the verification, in one place, each with the reason for its size.
 
-Errors are measured normwise per output: max_k |a_k - b_k| / max_k |b_k| over all sampled
-points, so a value that crosses zero does not turn a tiny absolute difference into a huge
-relative one, while the error is still judged against the size the output really takes.
+Errors are measured normwise per quantity: for each column (u, each z_i, each weight rate),
+max_k |a_k - b_k| / max_k |b_k| over all sampled points, and the largest over columns. A value
+that crosses zero does not turn a tiny absolute difference into a huge relative one, while each
+quantity is judged against the size it really takes (z1 ~ 1e-2 is not measured against
+z3 ~ 1e3).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import numpy as np
 # C (double) vs the CasADi Function. The printed kernel performs CasADi's own instruction list
 # in CasADi's order, so only libm's exp/sqrt (last-bit differences) and the compiler separate
 # them; a few ulps, amplified by the cancellation in z3 = x3 - alpha2.
-C_VS_CASADI = 1e-12
+C_VS_CASADI = 1e-14
 
 # C (double) vs the SymPy-derived numpy reference. Same mathematics, different formulas: the
 # rounding of two different evaluation orders is amplified by cancellation (z3 = x3 - alpha2,
@@ -40,8 +42,10 @@ BARRIER_FILL = 0.95
 
 
 def normwise_error(a, b) -> float:
-    """max|a - b| / max|b| over every entry (0 if b is all zero and a equals it)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    scale = np.max(np.abs(b))
-    diff = np.max(np.abs(a - b))
-    return float(diff / scale) if scale > 0 else float(diff)
+    """Largest over columns of max|a - b| / max|b| (rows are points; a column of zeros in b
+    counts its absolute difference)."""
+    a = np.asarray(a, dtype=float).reshape(len(a), -1)
+    b = np.asarray(b, dtype=float).reshape(len(b), -1)
+    scale = np.max(np.abs(b), axis=0)
+    diff = np.max(np.abs(a - b), axis=0)
+    return float(np.max(np.where(scale > 0, diff / np.where(scale > 0, scale, 1), diff)))

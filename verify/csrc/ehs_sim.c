@@ -1,4 +1,7 @@
 #include "ehs_sim.h"
+
+#include <math.h>
+
 #include "ehs_plant.h"
 
 #define SIM_FN ehs_sim_run

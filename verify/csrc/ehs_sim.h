@@ -7,6 +7,8 @@
  * x:   in/out, 3: plant state at sample k0 (t = k0*Ts); on return the state at (k0 + n)*Ts
  * log: out, n rows of EHS_SIM_LOG_WIDTH(N1, N2) doubles, one per sample, taken *before* the
  *      sample's step: t, x[3], yd[4], u (applied), z[3], status, W1[N1], W2[N2]
+ * xmax: in/out, 3: running max of |x_i| over every RK4 step, between samples too (the
+ *      caller initialises it, e.g. to 0)
  * Returns the number of samples whose status was an error (< 0); on error u = 0 is applied. */
 #ifndef EHS_SIM_H
 #define EHS_SIM_H
@@ -17,8 +19,8 @@
 #define EHS_SIM_LOG_WIDTH(n1, n2) (13 + (n1) + (n2))
 
 long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n, int substeps,
-                 double *log);
+                 double *log, double *xmax);
 long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, long n,
-                      int substeps, double *log);
+                      int substeps, double *log, double *xmax);
 
 #endif

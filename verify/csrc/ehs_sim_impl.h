@@ -1,7 +1,7 @@
 /* Body of one simulator, instantiated in ehs_sim.c once per controller build through the
  * SIM_* macros, so the log-barrier and the comparison controller share one loop. */
 long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
-            double *log)
+            double *log, double *xmax)
 {
     const double Ts = c->p.Ts, h = Ts / substeps;
     const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
@@ -33,7 +33,10 @@ long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int sub
             ehs_plant_rhs(xs, out.u, ts + 0.5 * h, pp, k3);
             for (i = 0; i < 3; ++i) xs[i] = x[i] + h * k3[i];
             ehs_plant_rhs(xs, out.u, ts + h, pp, k4);
-            for (i = 0; i < 3; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            for (i = 0; i < 3; ++i) {
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                if (!(fabs(x[i]) <= xmax[i])) xmax[i] = fabs(x[i]);  /* NaN propagates */
+            }
         }
     }
     return faults;
