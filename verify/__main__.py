@@ -83,6 +83,12 @@ def main(argv: list[str] | None = None) -> int:
         f"\n(closed loop of {dur:g} s = {len(tr.t)} samples, one C call, {wall:.3f} s wall;"
         " a figure, not a check)"
     )
+    n1, n2 = (np.linalg.norm(W, axis=1) for W in (tr.W1, tr.W2))
+    print(
+        f"figures: max|u| = {np.abs(tr.u).max():.3g} V (after 0.1 s: "
+        f"{np.abs(tr.u[tr.t > 0.1]).max():.3g} V); |W1| {n1[0]:.3g} -> {n1[-1]:.3g}, "
+        f"|W2| {n2[0]:.3g} -> {n2[-1]:.3g} over the run"
+    )
     failed = sum(not r[3] for r in rows)
     print(f"{len(rows) - failed} passed, {failed} failed")
     return 1 if failed else 0
