@@ -134,8 +134,10 @@ def render_controller(cfg: Config, build: Build) -> dict[str, str]:
     # fault, not a numerical one. An infinite z_i is past its barrier too; only NaN is not.
     barrier_check = (
         "    for (i = 0; i < 3; ++i) {\n"
-        f"        if (!isnan(z[i]) && !({build.real.call('fabs')}(z[i]) < c->p.kb[i]))"
-        f" return {build.prefix.upper()}ERR_BARRIER;\n"
+        f"        if (!isnan(z[i]) && !({build.real.call('fabs')}(z[i]) < c->p.kb[i])) {{\n"
+        f"            status = {build.prefix.upper()}ERR_BARRIER;\n"
+        "            break;\n"
+        "        }\n"
         "    }"
         if build.barrier == "log"
         else "    /* quadratic Lyapunov functions: no barrier set to leave */"

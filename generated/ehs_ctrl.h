@@ -95,6 +95,14 @@ int ehs_ctrl_init(ehs_ctrl_t *c, const ehs_ctrl_params_t *p);
 /* Weights back to W1_0, W2_0. c: in/out; ignored if NULL or not initialised. */
 void ehs_ctrl_reset(ehs_ctrl_t *c);
 
+/* The law at given weights, nothing advanced: u (saturated as step does), z, and the adaptive
+ * laws dW1/dt, dW2/dt. For continuous-time simulation and diagnostics.
+ * c: in; in: in; W1: in, N1; W2: in, N2 (finite, else ERR_NONFINITE); out: out;
+ * dW1: out, N1; dW2: out, N2 (zero on any error). Returns a code as step does. */
+int ehs_ctrl_law(const ehs_ctrl_t *c, const ehs_ctrl_input_t *in, const ehs_ctrl_real *W1,
+                 const ehs_ctrl_real *W2, ehs_ctrl_output_t *out, ehs_ctrl_real *dW1,
+                 ehs_ctrl_real *dW2);
+
 /* One sample: u from the current weights, then the weights advance by Ts * dW/dt.
  * c: in/out; in: in; out: out (all not NULL). Returns a code above; out->u is always finite. */
 int ehs_ctrl_step(ehs_ctrl_t *c, const ehs_ctrl_input_t *in, ehs_ctrl_output_t *out);

@@ -369,34 +369,68 @@ void ehs_ctrl_quad_reset(ehs_ctrl_quad_t *c)
     for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) c->W2[i] = c->p.W2_0[i];
 }
 
-int ehs_ctrl_quad_step(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_input_t *in, ehs_ctrl_quad_output_t *out)
+static void zero(ehs_ctrl_quad_real *v, int n)
 {
-    ehs_ctrl_quad_real u, z[3], dW1[EHS_CTRL_QUAD_N1], dW2[EHS_CTRL_QUAD_N2];
-    ehs_ctrl_quad_real W1[EHS_CTRL_QUAD_N1], W2[EHS_CTRL_QUAD_N2];
+    int i;
+    for (i = 0; i < n; ++i) v[i] = 0.0;
+}
+
+int ehs_ctrl_quad_law(const ehs_ctrl_quad_t *c, const ehs_ctrl_quad_input_t *in, const ehs_ctrl_quad_real *W1,
+                 const ehs_ctrl_quad_real *W2, ehs_ctrl_quad_output_t *out, ehs_ctrl_quad_real *dW1,
+                 ehs_ctrl_quad_real *dW2)
+{
+    ehs_ctrl_quad_real u, z[3];
     int i, status = EHS_CTRL_QUAD_OK;
     if (!out) return EHS_CTRL_QUAD_ERR_PARAM;
     out->u = 0.0;  /* the safe value, until a valid u replaces it */
     for (i = 0; i < 3; ++i) out->z[i] = 0.0;
-    if (!c || !in || c->ready != READY_MARK) return EHS_CTRL_QUAD_ERR_PARAM;
-    if (!all_finite(in->x, 3) || !all_finite(in->yd, 4)) return EHS_CTRL_QUAD_ERR_NONFINITE;
+    if (!c || !in || !W1 || !W2 || !dW1 || !dW2 || c->ready != READY_MARK) {
+        return EHS_CTRL_QUAD_ERR_PARAM;
+    }
+    zero(dW1, EHS_CTRL_QUAD_N1);
+    zero(dW2, EHS_CTRL_QUAD_N2);
+    if (!all_finite(in->x, 3) || !all_finite(in->yd, 4) || !all_finite(W1, EHS_CTRL_QUAD_N1)
+        || !all_finite(W2, EHS_CTRL_QUAD_N2)) {
+        return EHS_CTRL_QUAD_ERR_NONFINITE;
+    }
     if (!(fabs(in->x[2]) * c->k[12] < c->k[11])) return EHS_CTRL_QUAD_ERR_PRESSURE;
 
-    ehs_ctrl_quad_kernel_law(in->x, in->yd, c->W1, c->W2, c->k, &u, z, dW1, dW2);
+    ehs_ctrl_quad_kernel_law(in->x, in->yd, W1, W2, c->k, &u, z, dW1, dW2);
 
     for (i = 0; i < 3; ++i) out->z[i] = isfinite(z[i]) ? z[i] : 0.0;
+    status = EHS_CTRL_QUAD_OK;
     /* quadratic Lyapunov functions: no barrier set to leave */
-    if (!all_finite(z, 3)) return EHS_CTRL_QUAD_ERR_NUMERIC;
-    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) W1[i] = c->W1[i] + c->p.Ts * dW1[i];
-    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) W2[i] = c->W2[i] + c->p.Ts * dW2[i];
-    if (!isfinite(u) || !all_finite(W1, EHS_CTRL_QUAD_N1) || !all_finite(W2, EHS_CTRL_QUAD_N2)) {
-        return EHS_CTRL_QUAD_ERR_NUMERIC;
+    if (status == EHS_CTRL_QUAD_OK && (!all_finite(z, 3) || !isfinite(u)
+                                  || !all_finite(dW1, EHS_CTRL_QUAD_N1)
+                                  || !all_finite(dW2, EHS_CTRL_QUAD_N2))) {
+        status = EHS_CTRL_QUAD_ERR_NUMERIC;
+    }
+    if (status != EHS_CTRL_QUAD_OK) {
+        zero(dW1, EHS_CTRL_QUAD_N1);
+        zero(dW2, EHS_CTRL_QUAD_N2);
+        return status;
     }
     if (c->p.u_max > 0.0 && fabs(u) > c->p.u_max) {
         u = u > 0.0 ? c->p.u_max : -c->p.u_max;
         status = EHS_CTRL_QUAD_SATURATED;
     }
+    out->u = u;
+    return status;
+}
+
+int ehs_ctrl_quad_step(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_input_t *in, ehs_ctrl_quad_output_t *out)
+{
+    ehs_ctrl_quad_real dW1[EHS_CTRL_QUAD_N1], dW2[EHS_CTRL_QUAD_N2], W1[EHS_CTRL_QUAD_N1], W2[EHS_CTRL_QUAD_N2];
+    int i, status;
+    status = ehs_ctrl_quad_law(c, in, c ? c->W1 : 0, c ? c->W2 : 0, out, dW1, dW2);
+    if (status < 0) return status;
+    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) W1[i] = c->W1[i] + c->p.Ts * dW1[i];
+    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) W2[i] = c->W2[i] + c->p.Ts * dW2[i];
+    if (!all_finite(W1, EHS_CTRL_QUAD_N1) || !all_finite(W2, EHS_CTRL_QUAD_N2)) {
+        out->u = 0.0;
+        return EHS_CTRL_QUAD_ERR_NUMERIC;
+    }
     for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) c->W1[i] = W1[i];
     for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) c->W2[i] = W2[i];
-    out->u = u;
     return status;
 }

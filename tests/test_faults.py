@@ -699,3 +699,43 @@ def test_u_stays_within_u_max_near_the_supply(api, cfg, shipped_cfg):
     r = api.step(api.new(shipped_cfg), x, yd)  # the shipped u_max
     assert r.status == api.code("SATURATED")
     assert abs(r.u) == shipped_cfg.controller.u_max > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# law(): the same computation as step, nothing advanced.
+
+
+def test_law_is_step_without_the_update(api, cfg):
+    c = warmed(api, cfg)
+    x, yd = nominal(cfg, 3 * cfg.controller.Ts)
+    ffi = api.ffi
+    real = f"{api.build.prefix}real[]"
+    W1, W2 = ffi.new(real, list(c.W1)), ffi.new(real, list(c.W2))
+    dW1, dW2 = ffi.new(real, len(W1)), ffi.new(real, len(W2))
+    out = api.new_output()
+    before = weights(c)
+    status = getattr(api.lib, f"{api.build.prefix}law")(
+        c, api.new_input(x, yd), W1, W2, out, dW1, dW2
+    )
+    assert weights(c) == before  # law advanced nothing
+    r = api.step(c, x, yd)
+    assert status == r.status == api.code("OK")
+    assert out.u == r.u and list(out.z) == r.z
+    real_t = api.build.real
+    Ts = real_t(cfg.controller.Ts)
+    expected = [float(real_t(w) + Ts * real_t(d)) for w, d in zip(W1, dW1, strict=True)]
+    assert [float(v) for v in c.W1] == expected
+
+
+def test_law_rejects_nonfinite_weights(api, cfg):
+    c = api.new(cfg)
+    x, yd = nominal(cfg)
+    ffi = api.ffi
+    real = f"{api.build.prefix}real[]"
+    W1 = ffi.new(real, [NAN, *cfg.initial.W1[1:]])
+    W2 = ffi.new(real, list(cfg.initial.W2))
+    dW1, dW2 = ffi.new(real, len(W1)), ffi.new(real, len(W2))
+    out = api.new_output()
+    law = getattr(api.lib, f"{api.build.prefix}law")
+    assert law(c, api.new_input(x, yd), W1, W2, out, dW1, dW2) == api.code("ERR_NONFINITE")
+    assert out.u == 0.0 and list(dW1) == [0.0] * len(W1)

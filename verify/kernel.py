@@ -14,21 +14,20 @@ OUTPUTS = ("u", "z", "dW1", "dW2")
 
 
 def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.ndarray]:
-    """One ``step`` per point from the point's weights; also returns each step's status.
+    """``<prefix>law`` at each point and its weights; also returns each call's status.
 
-    The instance runs with Ts = 1 s so that the weight change of one step *is* dW/dt (the law
-    does not depend on Ts) and without saturation, so u is the law's own; every other
-    parameter is the config's.
+    Without saturation, so that u is the law's own; every other parameter is the config's.
     """
     p = fill_params(ffi, prefix, cfg)
-    p.Ts = 1.0
     p.u_max = 0.0
     c = ffi.new(f"{prefix}t *")
     if getattr(lib, f"{prefix}init")(c, p) != 0:
         raise ValueError(f"{prefix}init rejected the parameters of {cfg.name}")
-    step = getattr(lib, f"{prefix}step")
+    law = getattr(lib, f"{prefix}law")
+    real = f"{prefix}real[]"
     inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
     n, r1, r2 = len(pts), pts.W1.shape[1], pts.W2.shape[1]
+    W1, W2, dW1, dW2 = ffi.new(real, r1), ffi.new(real, r2), ffi.new(real, r1), ffi.new(real, r2)
     res = {
         "u": np.empty(n),
         "z": np.empty((n, 3)),
@@ -38,12 +37,12 @@ def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.
     }
     for k in range(n):
         inp.x, inp.yd = list(pts.x[k]), list(pts.yd[k])
-        c.W1, c.W2 = list(pts.W1[k]), list(pts.W2[k])
-        res["status"][k] = step(c, inp, out)
+        W1[0:r1], W2[0:r2] = list(pts.W1[k]), list(pts.W2[k])
+        res["status"][k] = law(c, inp, W1, W2, out, dW1, dW2)
         res["u"][k] = out.u
         res["z"][k] = list(out.z)
-        res["dW1"][k] = np.array(list(c.W1)) - pts.W1[k]
-        res["dW2"][k] = np.array(list(c.W2)) - pts.W2[k]
+        res["dW1"][k] = list(dW1)
+        res["dW2"][k] = list(dW2)
     return res
 
 
