@@ -17,7 +17,7 @@ from string import Template
 import casadi as ca
 import numpy as np
 
-from codegen import __version__
+from codegen import __version__, lyapunov
 from codegen.backstepping import KERNEL_PARAM_NAMES, derive
 from codegen.config import Config
 from codegen.cprint import DOUBLE, FLOAT, RealType, print_function
@@ -201,12 +201,32 @@ def render_plant(cfg: Config) -> dict[str, str]:
     }
 
 
+def render_lyapunov(cfg: Config) -> dict[str, str]:
+    """The Lyapunov certificates (log and quadratic) as ehs_lyapunov.{h,c} (double)."""
+    kernels = {}
+    for tag, barrier in (("log", "log"), ("quad", "quadratic")):
+        f = lyapunov.certificate(cfg, barrier)
+        f = ca.Function(
+            f.name(), f.sx_in(), ca.cse([ca.vertcat(*f.call(f.sx_in()))]), f.name_in(), ["out"]
+        )
+        kernels[f"{tag}_kernel"] = print_function(f, f"ehs_lyapunov_kernel_{tag}", DOUBLE, "double")
+    enum = "\n".join(f"    EHS_LYAPUNOV_{n.upper()} = {i}," for i, n in enumerate(lyapunov.OUTPUTS))
+    values = dict(banner=banner(cfg), config_name=f"{cfg.name}.toml")
+    return {
+        "ehs_lyapunov.h": _render(
+            "lyapunov.h.in", **values, out_enum=enum, nout=len(lyapunov.OUTPUTS)
+        ),
+        "ehs_lyapunov.c": _render("lyapunov.c.in", **values, **kernels),
+    }
+
+
 def render(cfg: Config) -> dict[str, str]:
     """Every file of generated/, as {file name: text}."""
     files: dict[str, str] = {}
     for build in BUILDS:
         files.update(render_controller(cfg, build))
     files.update(render_plant(cfg))
+    files.update(render_lyapunov(cfg))
     return dict(sorted(files.items()))
 
 

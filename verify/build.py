@@ -21,8 +21,9 @@ from pathlib import Path
 import cffi
 
 CSRC = Path(__file__).with_name("csrc")
-HEADERS = ("ehs_ctrl.h", "ehs_ctrl_f32.h", "ehs_ctrl_quad.h", "ehs_plant.h")
-SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c")
+HEADERS = ("ehs_ctrl.h", "ehs_ctrl_f32.h", "ehs_ctrl_quad.h", "ehs_plant.h", "ehs_lyapunov.h")
+SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c", "ehs_lyapunov.c")
+OWN = ("ehs_sim", "ehs_lyap_batch")  # verify/csrc: the simulator and the certificate batch
 CFLAGS = ("-std=c99", "-O2")
 
 
@@ -50,7 +51,7 @@ def _run(cmd: list[str], what: str) -> None:
 
 def declarations(generated: Path) -> str:
     """cffi cdef text: the public headers run through the preprocessor (no #-lines left)."""
-    umbrella = "".join(f'#include "{n}"\n' for n in (*HEADERS, "ehs_sim.h"))
+    umbrella = "".join(f'#include "{n}"\n' for n in (*HEADERS, *(f"{o}.h" for o in OWN)))
     proc = subprocess.run(
         [compiler(), "-E", "-P", "-I", str(generated), "-I", str(CSRC), "-"],
         input=umbrella,
@@ -94,7 +95,7 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
     so = next(out.glob(f"{name}*.so"), None) if out.is_dir() else None
     if so is None:
         out.mkdir(parents=True, exist_ok=True)
-        sources = [*(generated / n for n in SOURCES), CSRC / "ehs_sim.c"]
+        sources = [*(generated / n for n in SOURCES), *(CSRC / f"{o}.c" for o in OWN)]
         for src in sources:  # compile once on our own to report the compiler's own words
             _run(
                 [
@@ -116,8 +117,7 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
         ffi.cdef(cdef)
         ffi.set_source(
             name,
-            '#include "ehs_ctrl.h"\n#include "ehs_ctrl_f32.h"\n#include "ehs_ctrl_quad.h"\n'
-            '#include "ehs_plant.h"\n#include "ehs_sim.h"\n',
+            "".join(f'#include "{n}"\n' for n in (*HEADERS, *(f"{o}.h" for o in OWN))),
             sources=[str(s) for s in sources],
             include_dirs=[str(generated), str(CSRC)],
             extra_compile_args=list(CFLAGS),

@@ -1,100 +1,141 @@
-"""The Lyapunov inequality (37), checked pointwise along the true closed loop.
+"""The Lyapunov argument of Theorem 1 checked on trajectories and at sampled points.
 
-V = sum_i V_i (40) with the barrier part of the chosen Lyapunov function and
-sigma_i/2 |W_i - W_i*|^2. Its time derivative is taken by CasADi AD along the *true* dynamics:
-the plant's own friction, leakage and disturbances, the control law's u, the adaptive laws and
-y_d^(k)' = y_d^(k+1). With the ideal weights W* = 0, the approximation errors are the
-uncertainties themselves (eps_i = phi_i), and (37) reads
+The certificate itself (V, dV/dt, the right side of (37), the exact prediction of dV/dt) is
+built in ``codegen.lyapunov`` and generated to C (generated/ehs_lyapunov.c); here it is
+evaluated, and the constants of (42) and (45) are computed from the trajectory:
 
-    dV/dt <= -sum_i c_i z_i xi_i - sum_i tau_i |W_i|^2 + eps1^2 + d1^2 + eps2^2/2 + d2^2/2.
-
-``margin`` = right side - left side must be >= 0 wherever the derivation is right. (The
-least-squares W* of the report belongs to the verification-report issue.)
-
-The derivation also predicts dV/dt *exactly*: the nominal part plus the residual its Young
-inequalities bound,
-
-    R = xi2 (phi1 + d1) - xi2^2 + xi3 (phi2 + d2) - xi3^2
-        - xi3 a (phi1 + d1) - xi3^2 a^2 (1 + |S1|^2/2),        a = d alpha2 / d x2,
-
-so ``identity`` = dV/dt - (nominal + R) is zero to rounding for the derived law and not for a
-law with a wrong term: a test with far more power than the inequality, whose right side
-(phi^2 with phi ~ 1e5) leaves a wide slack.
+- W_i* is the least-squares fit of phi_i by W^T S_i over the samples the trajectory visits
+  (the ideal weights are whatever approximates best where the system actually goes);
+- eps_i(t) = phi_i - W_i*^T S_i and d_i(t) along the run; their sup over the run are the
+  bounds eps_bar_i, d_bar_i;
+- a = min{2c_1, 2c_2, 2c_3, tau_1/sigma_1, tau_2/sigma_2} and
+  b = eps_bar1^2 + d_bar1^2 + eps_bar2^2/2 + d_bar2^2/2 + |W1*|^2/2 + sum_i tau_i |W_i*|^2/2,
+  as the paper defines them below (41); (42) is dV/dt <= -a V + b;
+- (45): |z1| <= kb1 sqrt(1 - exp(-2 (V(0) e^{-at} + b/a))), and as t -> inf kb1 sqrt(1 - e^{-2b/a}).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
+from codegen import lyapunov as symbolic
 from codegen.backstepping import DERIVED, Form, derive, kernel_params
 from codegen.config import Config
 from codegen.plant import Model, param_values
-from codegen.rbf import basis1
+from codegen.rbf import basis1, basis2
 from verify.points import Points
-
-
-def certificate(cfg: Config, barrier: str = "log", form: Form = DERIVED) -> ca.Function:
-    """(x, yd, W1, W2, k, t) -> (Vdot, right side of (37), margin), for the config's plant."""
-    law = derive(cfg, barrier, form)
-    T = law.terms
-    model = Model()
-    plant = ca.DM(param_values(cfg.plant))
-    t = ca.SX.sym("t")
-    x, yd, (W1, W2), k = law.x, law.yd, law.weights, law.k
-    at = (ca.vertcat(model.x, model.u, model.t, model.p), ca.vertcat(x, law.u, t, plant))
-    xdot, phi1, phi2, d1, d2 = (
-        ca.substitute(e, *at) for e in (model.xdot, model.phi1, model.phi2, model.d1, model.d2)
-    )
-    dW1, dW2 = law.dW
-    yd_dot = ca.vertcat(yd[1:], 0)  # the last entry is never read by z (checked in derive)
-
-    def rate(e: ca.SX) -> ca.SX:
-        return (
-            ca.jtimes(e, x, xdot)
-            + ca.jtimes(e, yd, yd_dot)
-            + ca.jtimes(e, W1, dW1)
-            + ca.jtimes(e, W2, dW2)
-        )
-
-    K = dict(
-        zip(
-            ("c1", "c2", "c3", "kb1_sq", "kb2_sq", "kb3_sq", "s1i", "s2i", "tau1", "tau2"),
-            ca.vertsplit(k)[:10],
-            strict=True,
-        )
-    )
-    z = [T[f"z{i}"] for i in (1, 2, 3)]
-    xi = [T[f"xi{i}"] for i in (1, 2, 3)]
-    vdot = sum(xi[i] * rate(z[i]) for i in range(3))
-    vdot += ca.dot(W1, dW1) / K["s1i"] + ca.dot(W2, dW2) / K["s2i"]
-    gains = (K["c1"], K["c2"], K["c3"])
-    nominal = -sum(gains[i] * z[i] * xi[i] for i in range(3))
-    nominal -= K["tau1"] * ca.dot(W1, W1) + K["tau2"] * ca.dot(W2, W2)
-    right = nominal + phi1**2 + d1**2 + phi2**2 / 2 + d2**2 / 2
-    a = T["dalpha2_dx2"]
-    S1 = basis1(x[1], cfg.rbf1)
-    residual = (
-        xi[1] * (phi1 + d1)
-        - xi[1] ** 2
-        + xi[2] * (phi2 + d2)
-        - xi[2] ** 2
-        - xi[2] * a * (phi1 + d1)
-        - xi[2] ** 2 * a**2 * (1 + ca.dot(S1, S1) / 2)
-    )
-    return ca.Function(
-        "certificate",
-        [x, yd, W1, W2, k, t],
-        [vdot, right, right - vdot, vdot - (nominal + residual)],
-        ["x", "yd", "W1", "W2", "k", "t"],
-        ["Vdot", "right", "margin", "identity"],
-    )
+from verify.simulate import Trajectory
 
 
 def margins(cfg: Config, pts: Points, barrier: str = "log", form: Form = DERIVED, t: float = 0.0):
-    """(Vdot, margin of (37), identity residual) at each point, arrays of shape (N,)."""
-    f = certificate(cfg, barrier, form).map(len(pts))
-    vdot, _, margin, identity = f(
-        pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, np.asarray(kernel_params(cfg)), t
+    """(dV/dt, margin of (37), identity residual) at each point with W* = 0, each (N,), when
+    the law of ``form`` (the derived one, or the paper's printed (34)) drives the plant.
+
+    Evaluated by CasADi, so that any form, also those not generated to C, can be judged.
+    """
+    k = np.asarray(kernel_params(cfg))
+    law = derive(cfg, barrier, form).function().map(len(pts))
+    u = np.asarray(law(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, k)[0]).ravel()
+    f = symbolic.certificate(cfg, barrier).map(len(pts))
+    zeros = (np.zeros(len(cfg.rbf1.centres)), np.zeros(len(cfg.rbf2.centres)))
+    out = f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, *zeros, k, t, u)
+    named = dict(zip(symbolic.OUTPUTS, (np.asarray(v).ravel() for v in out), strict=True))
+    return named["Vdot"], named["margin37"], named["identity"]
+
+
+def ideal_weights(cfg: Config, tr: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """W1*, W2*: least-squares fits of phi1(x2), phi2(x2, x3) over the trajectory's samples."""
+    model = Model()
+    x2, x3 = ca.SX.sym("x2"), ca.SX.sym("x3")
+    S = ca.Function("S", [x2, x3], [basis1(x2, cfg.rbf1), basis2(x2, x3, cfg.rbf2)])
+    n = len(tr.t)
+    S1, S2 = (np.asarray(m).T for m in S.map(n)(tr.x[:, 1], tr.x[:, 2]))
+    phi = model.uncertainties().map(n)(tr.x.T, tr.t, np.asarray(param_values(cfg.plant)))
+    phi1, phi2 = np.asarray(phi[0]).ravel(), np.asarray(phi[1]).ravel()
+    W1s = np.linalg.lstsq(S1, phi1, rcond=None)[0]
+    W2s = np.linalg.lstsq(S2, phi2, rcond=None)[0]
+    return W1s, W2s
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The Lyapunov quantities of one run (see the module docstring)."""
+
+    W1s: np.ndarray
+    W2s: np.ndarray
+    t: np.ndarray
+    V: np.ndarray
+    Vdot: np.ndarray
+    margin37: np.ndarray  # right side of (37) minus dV/dt, per sample
+    identity: np.ndarray  # dV/dt minus the derivation's exact prediction, per sample
+    margin42: np.ndarray  # -aV + b - dV/dt, per sample
+    unsaturated: np.ndarray  # samples where the applied u is the law's own (status OK)
+    eps_bar: tuple[float, float]
+    d_bar: tuple[float, float]
+    a: float
+    b: float
+    z1_bound_final: float  # (45) as t -> inf
+    z1_bound_t: np.ndarray  # (45) at each sample
+    kb1: float
+
+    @property
+    def vacuous(self) -> bool:
+        """(45) says nothing when its bound is no smaller than kb1 (to double precision)."""
+        return not self.z1_bound_final < self.kb1 * (1 - 1e-12)
+
+
+def analyse(ffi, lib, cfg: Config, tr: Trajectory, barrier: str = "log") -> Analysis:
+    """The certificate (in C) along a logged run, W* fitted to it, and (42), (45)."""
+    W1s, W2s = ideal_weights(cfg, tr)
+    n = len(tr.t)
+    log = np.column_stack([tr.t, tr.x, tr.yd, tr.u, tr.z, tr.status, tr.W1, tr.W2])
+    out = np.empty((n, len(symbolic.OUTPUTS)))
+    k = np.asarray(kernel_params(cfg))
+    lib.ehs_lyapunov_along(
+        int(barrier != "log"),
+        n,
+        ffi.from_buffer("double[]", np.ascontiguousarray(log)),
+        ffi.from_buffer("double[]", W1s),
+        ffi.from_buffer("double[]", W2s),
+        ffi.from_buffer("double[]", k),
+        ffi.from_buffer("double[]", out),
     )
-    return tuple(np.asarray(v).ravel() for v in (vdot, margin, identity))
+    o = dict(zip(symbolic.OUTPUTS, out.T, strict=True))
+    ct = cfg.controller
+    eps_bar = (float(np.max(np.abs(o["eps1"]))), float(np.max(np.abs(o["eps2"]))))
+    d_bar = (float(np.max(np.abs(o["d1"]))), float(np.max(np.abs(o["d2"]))))
+    a = min(2 * ct.c[0], 2 * ct.c[1], 2 * ct.c[2], ct.tau[0] / ct.sigma[0], ct.tau[1] / ct.sigma[1])
+    b = (
+        eps_bar[0] ** 2
+        + d_bar[0] ** 2
+        + eps_bar[1] ** 2 / 2
+        + d_bar[1] ** 2 / 2
+        + W1s @ W1s / 2
+        + (ct.tau[0] * W1s @ W1s + ct.tau[1] * W2s @ W2s) / 2
+    )
+    kb1 = ct.kb[0]
+    V0 = o["V"][0]
+    with np.errstate(over="ignore"):
+        z1_t = kb1 * np.sqrt(-np.expm1(-2 * (V0 * np.exp(-a * (tr.t - tr.t[0])) + b / a)))
+    return Analysis(
+        W1s=W1s,
+        W2s=W2s,
+        t=tr.t,
+        V=o["V"],
+        Vdot=o["Vdot"],
+        margin37=o["margin37"],
+        identity=o["identity"],
+        margin42=-a * o["V"] + b - o["Vdot"],
+        unsaturated=tr.status == 0,
+        eps_bar=eps_bar,
+        d_bar=d_bar,
+        a=float(a),
+        b=float(b),
+        z1_bound_final=float(kb1 * math.sqrt(-math.expm1(-2 * b / a))),
+        z1_bound_t=z1_t,
+        kb1=kb1,
+    )

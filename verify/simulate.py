@@ -68,6 +68,7 @@ def closed_loop(
     x0=None,
     start: int = 0,
     plant=None,
+    continuous: bool = False,
 ) -> Trajectory:
     """Run the C closed loop for ``duration`` seconds (default: the config's).
 
@@ -81,10 +82,14 @@ def closed_loop(
         Index of the first sample (time start*Ts), to continue an earlier run exactly.
     plant : sequence (EHS_PLANT_NP,), optional
         True-plant parameters; default the config's plant.
+    continuous : bool
+        Evaluate the law at every RK4 stage and integrate the adaptive laws with the plant
+        (continuous-time control), instead of the controller at Ts with zero-order hold.
     """
     if barrier not in BUILDS:
         raise ValueError(f"barrier = {barrier!r}: must be one of {', '.join(BUILDS)}")
     _, fn = BUILDS[barrier]
+    fn += "_continuous" if continuous else ""
     duration = cfg.simulation.duration if duration is None else duration
     n = int(round(duration / cfg.controller.Ts))
     if n < 1:

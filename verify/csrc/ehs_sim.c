@@ -5,6 +5,9 @@
 #include "ehs_plant.h"
 
 #define SIM_FN ehs_sim_run
+#define SIM_FN_CONT ehs_sim_run_continuous
+#define SIM_RATE rate_log
+#define SIM_LAW ehs_ctrl_law
 #define SIM_CTRL_T ehs_ctrl_t
 #define SIM_INPUT_T ehs_ctrl_input_t
 #define SIM_OUTPUT_T ehs_ctrl_output_t
@@ -13,6 +16,9 @@
 #define SIM_N2 EHS_CTRL_N2
 #include "ehs_sim_impl.h"
 #undef SIM_FN
+#undef SIM_FN_CONT
+#undef SIM_RATE
+#undef SIM_LAW
 #undef SIM_CTRL_T
 #undef SIM_INPUT_T
 #undef SIM_OUTPUT_T
@@ -21,6 +27,9 @@
 #undef SIM_N2
 
 #define SIM_FN ehs_sim_run_quad
+#define SIM_FN_CONT ehs_sim_run_quad_continuous
+#define SIM_RATE rate_quad
+#define SIM_LAW ehs_ctrl_quad_law
 #define SIM_CTRL_T ehs_ctrl_quad_t
 #define SIM_INPUT_T ehs_ctrl_quad_input_t
 #define SIM_OUTPUT_T ehs_ctrl_quad_output_t

@@ -23,4 +23,12 @@ long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n, in
 long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, long n,
                       int substeps, double *log, double *xmax);
 
+/* The same, with continuous control: the law evaluated at every RK4 stage and the weights
+ * integrated with the plant (continuous adaptive laws), instead of Ts-sampled with ZOH. The
+ * log's u and z are the law's at the sample instants; c's weights are updated at the end. */
+long ehs_sim_run_continuous(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n,
+                            int substeps, double *log, double *xmax);
+long ehs_sim_run_quad_continuous(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0,
+                                 long n, int substeps, double *log, double *xmax);
+
 #endif

@@ -41,3 +41,63 @@ long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int sub
     }
     return faults;
 }
+
+/* d/dt of (x, W1, W2) with the law evaluated at this very state and time (continuous
+ * control); a fault applies u = 0 and freezes the weights. Returns the law's status. */
+static int SIM_RATE(const SIM_CTRL_T *c, const double *pp, double t, const double *s,
+                    double *ds, SIM_OUTPUT_T *out)
+{
+    SIM_INPUT_T in;
+    int i, status;
+    ehs_reference(t, in.yd);
+    for (i = 0; i < 3; ++i) in.x[i] = s[i];
+    status = SIM_LAW(c, &in, s + 3, s + 3 + SIM_N1, out, ds + 3, ds + 3 + SIM_N1);
+    ehs_plant_rhs(s, out->u, t, pp, ds);
+    return status;
+}
+
+long SIM_FN_CONT(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
+                 double *log, double *xmax)
+{
+    enum { NS = 3 + SIM_N1 + SIM_N2 };
+    const double Ts = c->p.Ts, h = Ts / substeps;
+    const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
+    double s[NS], k1[NS], k2[NS], k3[NS], k4[NS], ss[NS];
+    long k, faults = 0;
+    int j, i;
+    for (i = 0; i < 3; ++i) s[i] = x[i];
+    for (i = 0; i < SIM_N1; ++i) s[3 + i] = c->W1[i];
+    for (i = 0; i < SIM_N2; ++i) s[3 + SIM_N1 + i] = c->W2[i];
+    for (k = 0; k < n; ++k) {
+        double t = (double)(k0 + k) * Ts, *row = log + k * width;
+        SIM_OUTPUT_T out;
+        int status = SIM_RATE(c, pp, t, s, k1, &out);
+        if (status < 0) ++faults;
+        row[0] = t;
+        for (i = 0; i < 3; ++i) row[1 + i] = s[i];
+        ehs_reference(t, row + 4);
+        row[8] = out.u;
+        for (i = 0; i < 3; ++i) row[9 + i] = out.z[i];
+        row[12] = status;
+        for (i = 0; i < SIM_N1 + SIM_N2; ++i) row[13 + i] = s[3 + i];
+        for (j = 0; j < substeps; ++j) {  /* RK4 on (x, W), the law at every stage */
+            double ts = t + j * h;
+            SIM_OUTPUT_T o;
+            if (j > 0) SIM_RATE(c, pp, ts, s, k1, &o);
+            for (i = 0; i < NS; ++i) ss[i] = s[i] + 0.5 * h * k1[i];
+            SIM_RATE(c, pp, ts + 0.5 * h, ss, k2, &o);
+            for (i = 0; i < NS; ++i) ss[i] = s[i] + 0.5 * h * k2[i];
+            SIM_RATE(c, pp, ts + 0.5 * h, ss, k3, &o);
+            for (i = 0; i < NS; ++i) ss[i] = s[i] + h * k3[i];
+            SIM_RATE(c, pp, ts + h, ss, k4, &o);
+            for (i = 0; i < NS; ++i) s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            for (i = 0; i < 3; ++i) {
+                if (!(fabs(s[i]) <= xmax[i])) xmax[i] = fabs(s[i]);
+            }
+        }
+    }
+    for (i = 0; i < 3; ++i) x[i] = s[i];
+    for (i = 0; i < SIM_N1; ++i) c->W1[i] = s[3 + i];
+    for (i = 0; i < SIM_N2; ++i) c->W2[i] = s[3 + SIM_N1 + i];
+    return faults;
+}
