@@ -49,3 +49,14 @@ def normwise_error(a, b) -> float:
     scale = np.max(np.abs(b), axis=0)
     diff = np.max(np.abs(a - b), axis=0)
     return float(np.max(np.where(scale > 0, diff / np.where(scale > 0, scale, 1), diff)))
+
+
+# (37) and (42) along a trajectory: right side minus dV/dt must be >= -this * max|dV/dt|
+# (rounding in two evaluations of large terms; V itself reaches ~1e13 here through |W*|).
+LYAPUNOV_MARGIN = 1e-9
+
+# scipy's DOP853 at rtol 1e-10 against our fixed-step RK4 (10 us) on the continuous closed loop,
+# per state relative to its bound kc_i. RK4's local error at this step is ~1e-12 of the state;
+# the loop's fast modes (c_i ~ 250/s and the barrier terms) can amplify the difference between
+# the two integrators' rounding. `make verify` prints the measured value.
+INTEGRATOR_CROSS_CHECK = 1e-6
