@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import pytest
@@ -47,19 +48,35 @@ def test_missing_generated_files_are_named(tmp_path):
         build.build(tmp_path, tmp_path / "cache")
 
 
-def test_verify_passes_on_the_default_scenario(tmp_path, capsys):
-    args = [
+def report_args(tmp_path, generated):
+    return [
         "--points",
         "300",
         "--generated",
-        str(GENERATED),
+        str(generated),
         "--cache",
-        str(tmp_path),
+        str(tmp_path / "cache"),
         "--config",
         str(CONFIG),
+        "--docs",
+        str(tmp_path / "docs"),
+        "--out",
+        str(tmp_path / "out"),
     ]
-    assert verify_main(args) == 0
+
+
+def test_verify_writes_the_report_and_passes(tmp_path, capsys):
+    assert verify_main(report_args(tmp_path, GENERATED)) == 0
     assert "0 failed" in capsys.readouterr().out
+    md = (tmp_path / "docs" / "verification.md").read_text()
+    assert "| quantity | value | bound | margin | result | note |" in md
+    data = json.loads((tmp_path / "out" / "verification.json").read_text())
+    assert all(c["result"] in ("pass", "info") for c in data["checks"])
+    assert data["lyapunov"]["a"] > 0 and data["ts_max"] > 0
+    pngs = sorted((tmp_path / "docs" / "figures").glob("*.png"))
+    assert len(pngs) >= 9 and all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
+    page = (tmp_path / "out" / "verification.html").read_text()
+    assert page.count("data:image/png;base64,") == len(pngs)
 
 
 def test_verify_fails_when_the_c_disagrees(tmp_path, capsys):
@@ -70,16 +87,5 @@ def test_verify_fails_when_the_c_disagrees(tmp_path, capsys):
     edited = src.replace("k[i] = p->c[i];", "k[i] = p->c[i] * 1.001;")
     assert edited != src
     (gen / "ehs_ctrl.c").write_text(edited)
-    args = [
-        "--points",
-        "300",
-        "--generated",
-        str(gen),
-        "--cache",
-        str(tmp_path / "cache"),
-        "--config",
-        str(CONFIG),
-    ]
-    assert verify_main(args) == 1
-    out = capsys.readouterr().out
-    assert "FAIL" in out
+    assert verify_main(report_args(tmp_path, gen)) == 1
+    assert "FAIL" in capsys.readouterr().out

@@ -1,9 +1,17 @@
-"""``python -m verify``: the generated C against CasADi, the independent reference, and the
-closed loop; prints one table and exits non-zero if any check fails."""
+"""``python -m verify``: every check of the compiled controller, one table, and the report.
+
+Writes ``docs/verification.md`` with ``docs/figures/*.png`` (deterministic: no timings), and
+``build/report/verification.html`` (self-contained, figures embedded) with
+``build/report/verification.json`` (every number, the runs' timings, the figures' data).
+Exits 1 if any check fails, 2 if the C cannot be built or the config is invalid.
+"""
 
 from __future__ import annotations
 
 import argparse
+import base64
+import html
+import json
 import sys
 import time
 from pathlib import Path
@@ -11,22 +19,201 @@ from pathlib import Path
 import numpy as np
 
 from codegen import config
-from verify import build, kernel, points, simulate
-from verify import tolerances as tol
+from verify import build, figures, report
 
-N_POINTS = 10_000
-SEED = 20260514
+
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return f"{v:.4g}"
+
+
+def _result(r: report.Row) -> str:
+    return "info" if r.ok is None else ("pass" if r.ok else "FAIL")
+
+
+def table_text(rep: report.Report) -> str:
+    w = max(len(r.quantity) for r in rep.rows)
+    lines, section = [], None
+    for r in rep.rows:
+        if r.section != section:
+            section = r.section
+            lines.append(f"\n{section}")
+        lines.append(
+            f"  {r.quantity:<{w}}  {_fmt(r.value):>11}  {_fmt(r.bound):>11}  "
+            f"{_fmt(r.margin):>11}  {_result(r):<4}  {r.note}"
+        )
+    head = f"  {'quantity':<{w}}  {'value':>11}  {'bound':>11}  {'margin':>11}  result"
+    return head + "\n".join(lines)
+
+
+def findings(cfg: config.Config, rep: report.Report) -> list[str]:
+    """Plain statements of what the runs showed, each with its numbers."""
+    A, ct = rep.lyap, cfg.controller
+    rx, rz = rep.runs["zoh"].ratios(cfg.kc, ct.kb)
+    out = [
+        "The compiled controller keeps every state inside its bound over"
+        f" {cfg.simulation.duration:g} s:"
+        f" max|x_i|/kc_i = {rx[0]:.3f}, {rx[1]:.3f}, {rx[2]:.3f}; max|z_i|/kb_i = {rz[0]:.3f},"
+        f" {rz[1]:.3f}, {rz[2]:.3f}. x2 comes closest because the reference's own speed peaks at"
+        f" {cfg.reference.bounds[1] / cfg.kc[1]:.3f} kc2.",
+        "Along the continuous closed loop dV/dt equals the derivation's prediction to rounding,"
+        " and (37) and (42) hold at every sample, with W* fitted by least squares to the visited"
+        " states.",
+        f"The constants are a = {A.a:.4g}, b = {A.b:.4g}, b/a = {A.b / A.a:.4g}:"
+        f" (45) bounds |z1| by"
+        f" {A.z1_bound_final:.6g} rad against kb1 = {A.kb1:.6g} rad, which is "
+        + (
+            "vacuous: the theorem's tracking bound says nothing here. b is dominated by"
+            f" eps_bar2 = {A.eps_bar[1]:.3g} (5 Gaussians cannot represent phi2, of order 1e5)"
+            " and by"
+            " |W*|^2 (a is only min(tau_i/sigma_i) = "
+            f"{min(ct.tau[0] / ct.sigma[0], ct.tau[1] / ct.sigma[1]):.3g} 1/s)."
+            if A.vacuous
+            else "below kb1."
+        ),
+        f"Every constraint holds up to Ts = {rep.ts_max * 1e3:.4g} ms: the controller must run at"
+        f" {1 / rep.ts_max / 1e3:.3g} kHz or faster; the configured Ts = {ct.Ts * 1e3:g} ms"
+        f" ({1 / ct.Ts / 1e3:g} kHz) leaves a factor {rep.ts_max / ct.Ts:.2f}.",
+    ]
+    for label in ("with the valve limit", "without a valve limit"):
+        tr = rep.runs[f"quad {label}"]
+        rq, _ = tr.ratios(cfg.kc, ct.kb)
+        broken = [f"x{i + 1} ({rq[i]:.3f} kc{i + 1})" for i in range(3) if rq[i] >= 1]
+        out.append(
+            f"The comparison controller (quadratic V, same gains), {label}: "
+            + (
+                f"exceeds the bounds of {', '.join(broken)}"
+                if broken
+                else "stays inside every bound"
+            )
+            + f"; max|u| = {np.abs(tr.u).max():.4g} V."
+        )
+    return out
+
+
+def markdown(cfg: config.Config, rep: report.Report, figs: dict[str, bytes]) -> str:
+    lines = [
+        "# Verification report",
+        "",
+        f"Scenario `configs/{cfg.name}.toml` (config sha256 `{cfg.digest()[:16]}`), written by"
+        " `make verify`. Every number below comes from that run; timings are in",
+        "`build/report/verification.html`.",
+        "",
+        "## Findings",
+        "",
+        *[f"- {f}" for f in findings(cfg, rep)],
+        "",
+        "## Checks",
+    ]
+    section = None
+    for r in rep.rows:
+        if r.section != section:
+            section = r.section
+            lines += [
+                "",
+                f"### {section}",
+                "",
+                "| quantity | value | bound | margin | result | note |",
+                "|---|---:|---:|---:|---|---|",
+            ]
+        lines.append(
+            f"| {r.quantity.replace('|', '&#124;')} | {_fmt(r.value)} | {_fmt(r.bound)} |"
+            f" {_fmt(r.margin)} | {_result(r)} | {r.note} |"
+        )
+    lines += ["", "## Figures", ""]
+    lines += [f"![{name}](figures/{name})" for name in figs]
+    return "\n".join(lines) + "\n"
+
+
+def html_page(cfg: config.Config, rep: report.Report, figs: dict[str, bytes]) -> str:
+    rows = "".join(
+        f"<tr class='{_result(r).lower()}'><td>{html.escape(r.section)}</td>"
+        f"<td>{html.escape(r.quantity)}</td><td>{_fmt(r.value)}</td><td>{_fmt(r.bound)}</td>"
+        f"<td>{_fmt(r.margin)}</td><td>{_result(r)}</td><td>{html.escape(r.note)}</td></tr>"
+        for r in rep.rows
+    )
+    imgs = "".join(
+        f"<figure><img alt='{n}' src='data:image/png;base64,{base64.b64encode(b).decode()}'>"
+        f"<figcaption>{n}</figcaption></figure>"
+        for n, b in figs.items()
+    )
+    timing = "".join(f"<li>{html.escape(k)}: {v:.2f} s</li>" for k, v in rep.timings.items())
+    items = "".join(f"<li>{html.escape(f)}</li>" for f in findings(cfg, rep))
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>Verification report</title>"
+        "<style>body{font:14px sans-serif;margin:2em;max-width:1100px}"
+        "table{border-collapse:collapse}td{border:1px solid #ccc;padding:2px 6px}"
+        "tr.fail{background:#fdd}tr.info{color:#555}img{max-width:100%}</style></head><body>"
+        f"<h1>Verification report: {html.escape(cfg.name)}.toml</h1>"
+        f"<h2>Findings</h2><ul>{items}</ul><h2>Checks</h2><table><tr><th>section</th>"
+        "<th>quantity</th><th>value</th><th>bound</th><th>margin</th><th>result</th>"
+        f"<th>note</th></tr>{rows}</table><h2>Run times</h2><ul>{timing}</ul>"
+        f"<h2>Figures</h2>{imgs}</body></html>"
+    )
+
+
+def json_data(cfg: config.Config, rep: report.Report) -> dict:
+    def series(tr, stride: int = 10) -> dict:
+        s = slice(None, None, stride)
+        return {
+            "t": tr.t[s].tolist(),
+            "x": tr.x[s].tolist(),
+            "yd": tr.yd[s, 0].tolist(),
+            "u": tr.u[s].tolist(),
+            "z": tr.z[s].tolist(),
+            "W1_norm": np.linalg.norm(tr.W1[s], axis=1).tolist(),
+            "W2_norm": np.linalg.norm(tr.W2[s], axis=1).tolist(),
+        }
+
+    A = rep.lyap
+    return {
+        "config": cfg.name,
+        "config_sha256": cfg.digest(),
+        "checks": [
+            {
+                "section": r.section,
+                "quantity": r.quantity,
+                "value": float(r.value),
+                "bound": r.bound,
+                "margin": r.margin,
+                "result": _result(r),
+                "note": r.note,
+            }
+            for r in rep.rows
+        ],
+        "lyapunov": {
+            "a": A.a,
+            "b": A.b,
+            "eps_bar": A.eps_bar,
+            "d_bar": A.d_bar,
+            "W1_star": A.W1s.tolist(),
+            "W2_star": A.W2s.tolist(),
+            "z1_bound_final": A.z1_bound_final,
+            "kb1": A.kb1,
+            "vacuous": A.vacuous,
+        },
+        "ts_sweep": [{"Ts": ts, "held": held, "margin": m} for ts, held, m in rep.sweep],
+        "ts_max": rep.ts_max,
+        "timings_s": rep.timings,
+        "figures_data (every 10th sample)": {k: series(v) for k, v in rep.runs.items()},
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m verify", description=__doc__)
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
     ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--points", type=int, default=N_POINTS)
+    ap.add_argument("--points", type=int, default=10_000, help="back-to-back sample points")
     ap.add_argument(
         "--cache", type=Path, default=None, help="cffi build folder (default: user cache)"
     )
+    ap.add_argument("--docs", type=Path, default=Path("docs"), help="where the Markdown goes")
+    ap.add_argument("--out", type=Path, default=Path("build/report"), help="HTML and JSON")
     args = ap.parse_args(argv)
+    t0 = time.perf_counter()
     try:
         cfg = config.load(args.config)
         print(f"building {args.generated} with cffi ...", flush=True)
@@ -34,63 +221,28 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, build.BuildError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    rows: list[tuple[str, str, str, bool]] = []
+    print("running the checks:", flush=True)
+    rep = report.build(ffi, lib, cfg, progress=lambda s: print(s, flush=True), n_points=args.points)
+    print("drawing the figures ...", flush=True)
+    figs = figures.render(cfg, rep)
+    rep.timings["total"] = time.perf_counter() - t0
 
-    def check(name: str, value: float, bound: float, ok: bool | None = None) -> None:
-        rows.append((name, f"{value:.3g}", f"{bound:.3g}", value <= bound if ok is None else ok))
-
-    print(f"sampling {args.points} points inside the barriers (seed {SEED}) ...", flush=True)
-    pts = points.sample(cfg, args.points, SEED)
-    pts32 = kernel.as_float32(pts)
-    for barrier, prefix in (("log", "ehs_ctrl_"), ("quadratic", "ehs_ctrl_quad_")):
-        c = kernel.evaluate_c(ffi, lib, prefix, cfg, pts)
-        cas = kernel.evaluate_casadi(cfg, pts, barrier)
-        ref = kernel.evaluate_reference(cfg, pts, barrier)
-        check(f"{prefix}step: statuses OK at every point", int(np.sum(c["status"] != 0)), 0)
-        check(
-            f"{prefix} vs CasADi, max normwise error",
-            max(tol.normwise_error(c[o], cas[o]) for o in kernel.OUTPUTS),
-            tol.C_VS_CASADI,
-        )
-        check(
-            f"{prefix} vs SymPy reference, max normwise error",
-            max(tol.normwise_error(c[o], ref[o]) for o in kernel.OUTPUTS),
-            tol.C_VS_REFERENCE,
-        )
-    c64 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", cfg, pts32)
-    c32 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_f32_", cfg, pts32)
-    for o in kernel.OUTPUTS:
-        check(
-            f"ehs_ctrl_f32_ vs double, {o}", tol.normwise_error(c32[o], c64[o]), tol.F32_VS_DOUBLE
-        )
-
-    t0 = time.perf_counter()
-    tr = simulate.closed_loop(ffi, lib, cfg)
-    wall = time.perf_counter() - t0
-    rx, rz = tr.ratios(cfg.kc, cfg.controller.kb)
-    dur = cfg.simulation.duration
-    check(f"closed loop {dur:g} s: samples with an error status", tr.faults, 0)
-    for i in range(3):
-        check(f"closed loop: max|x{i + 1}|/kc{i + 1}", rx[i], 1.0, bool(rx[i] < 1.0))
-    for i in range(3):
-        check(f"closed loop: max|z{i + 1}|/kb{i + 1}", rz[i], 1.0, bool(rz[i] < 1.0))
-
-    w = max(len(r[0]) for r in rows)
-    print(f"\n{'check':<{w}}  {'value':>10}  {'bound':>10}  result")
-    for name, value, bound, ok in rows:
-        print(f"{name:<{w}}  {value:>10}  {bound:>10}  {'pass' if ok else 'FAIL'}")
+    print(table_text(rep))
+    (args.docs / "figures").mkdir(parents=True, exist_ok=True)
+    for name, png in figs.items():
+        (args.docs / "figures" / name).write_bytes(png)
+    (args.docs / "verification.md").write_text(markdown(cfg, rep, figs))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "verification.html").write_text(html_page(cfg, rep, figs))
+    (args.out / "verification.json").write_text(json.dumps(json_data(cfg, rep), indent=1))
     print(
-        f"\n(closed loop of {dur:g} s = {len(tr.t)} samples, one C call, {wall:.3f} s wall;"
-        " a figure, not a check)"
+        f"\nwrote {args.docs / 'verification.md'}, {args.docs / 'figures'}/,"
+        f" {args.out / 'verification.html'}, {args.out / 'verification.json'}"
     )
-    n1, n2 = (np.linalg.norm(W, axis=1) for W in (tr.W1, tr.W2))
-    print(
-        f"figures: max|u| = {np.abs(tr.u).max():.3g} V (after 0.1 s: "
-        f"{np.abs(tr.u[tr.t > 0.1]).max():.3g} V); |W1| {n1[0]:.3g} -> {n1[-1]:.3g}, "
-        f"|W2| {n2[0]:.3g} -> {n2[-1]:.3g} over the run"
-    )
-    failed = sum(not r[3] for r in rows)
-    print(f"{len(rows) - failed} passed, {failed} failed")
+    print(f"wall time {rep.timings['total']:.1f} s")
+    failed = len(rep.failed)
+    checks = sum(r.ok is not None for r in rep.rows)
+    print(f"{checks - failed} passed, {failed} failed")
     return 1 if failed else 0
 
 

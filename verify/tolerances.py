@@ -28,9 +28,11 @@ C_VS_REFERENCE = 1e-12
 # normwise (`make verify` prints the measured value); the bound allows another factor 10.
 F32_VS_DOUBLE = 1e-4
 
-# dV/dt against the derivation's exact prediction (verify.lyapunov), relative to max|dV/dt|:
-# two AD evaluations of one expression in double; measured ~6e-16.
-LYAPUNOV_IDENTITY = 1e-12
+# dV/dt against the derivation's exact prediction (codegen.lyapunov), relative to max|dV/dt|:
+# rounding of one double evaluation, measured below 1e-15 (`make verify`). Kept tight because
+# max|dV/dt| is dominated by the |W - W*|^2 terms: a 1 % error in c3 moves the residual by only
+# ~2e-12 of it (tests/test_report.py).
+LYAPUNOV_IDENTITY = 1e-13
 
 # The generated C plant and reference y_d against the numpy ones of verify.reference: same
 # formulas, different evaluation order; relative, with an absolute floor for values near 0.

@@ -1,0 +1,77 @@
+"""The verification report's checks, each shown to pass on the default scenario and to fail
+when what it guards is broken."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from verify import lyapunov, report, simulate
+from verify import tolerances as tol
+
+
+@pytest.fixture(scope="module")
+def continuous(cfg, clib):
+    ffi, lib = clib
+    return simulate.closed_loop(ffi, lib, cfg, duration=1.0, continuous=True)
+
+
+def test_continuous_control_keeps_the_constraints(cfg, continuous):
+    held, margin = report.constraints_held(cfg, continuous)
+    assert held and margin > 0
+
+
+def test_lyapunov_along_the_compiled_controller(cfg, clib, continuous):
+    ffi, lib = clib
+    A = lyapunov.analyse(ffi, lib, cfg, continuous)
+    scale = np.abs(A.Vdot).max()
+    assert np.all(A.unsaturated)
+    assert np.abs(A.identity).max() <= tol.LYAPUNOV_IDENTITY * scale
+    assert A.margin37.min() >= -tol.LYAPUNOV_MARGIN * scale
+    assert A.margin42.min() >= -tol.LYAPUNOV_MARGIN * max(scale, A.b)
+    assert A.a == pytest.approx(min(2 * min(cfg.controller.c), 2.3 * 1.5, 2.6 * 1.7))
+    # the fit is a real least-squares fit: it beats the zero weights on the visited states
+    assert A.eps_bar[0] < np.abs(lyapunov.ideal_weights(cfg, continuous)[0]).max() * 10
+
+
+def test_lyapunov_check_fails_for_a_wrong_law(cfg, clib):
+    """The compiled controller run with c3 off by 1 % (a wrong u): the certificate, which
+    judges the u the controller applied, no longer matches the derivation."""
+    ffi, lib = clib
+    c = simulate.new_controller(ffi, lib, cfg)
+    c.k[2] *= 1.01
+    tr = simulate.closed_loop(ffi, lib, cfg, duration=0.2, continuous=True, controller=c)
+    A = lyapunov.analyse(ffi, lib, cfg, tr)
+    assert np.abs(A.identity).max() > 10 * tol.LYAPUNOV_IDENTITY * np.abs(A.Vdot).max()
+
+
+def test_ultimate_bound_is_reported_vacuous_when_it_is(cfg, clib, continuous):
+    ffi, lib = clib
+    A = lyapunov.analyse(ffi, lib, cfg, continuous)
+    assert A.vacuous == (A.z1_bound_final >= A.kb1 * (1 - 1e-12))
+    assert A.z1_bound_final <= A.kb1
+    assert np.all(np.abs(continuous.z[:, 0]) <= A.z1_bound_t * (1 + 1e-12))
+
+
+def test_sample_time_sweep_brackets_the_breaking_point(cfg, clib):
+    ffi, lib = clib
+    ts_max, seen = report.largest_ts(ffi, lib, cfg, [1e-4, 2e-4, 3e-4], refine=3)
+    held = {ts: h for ts, h, _ in seen}
+    assert held[1e-4] and held[ts_max] and not held[3e-4]
+    assert 2e-4 <= ts_max < 3e-4
+    broken = [ts for ts, h in held.items() if not h]
+    assert min(broken) > ts_max
+
+
+def test_constraint_check_fails_when_the_loop_breaks(cfg, clib):
+    ffi, lib = clib
+    c = report.with_plant_step(report.with_controller(cfg, Ts=5e-4))
+    held, margin = report.constraints_held(c, simulate.closed_loop(ffi, lib, c, duration=1.0))
+    assert not held and margin < 0
+
+
+def test_independent_integrator_agrees(cfg, clib):
+    ffi, lib = clib
+    err, t, x = report.cross_check(ffi, lib, cfg, 0.2)
+    assert err <= tol.INTEGRATOR_CROSS_CHECK
+    assert len(t) == 2000 and np.all(np.isfinite(x))
