@@ -59,9 +59,13 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
         f" max|x_i|/kc_i = {rx[0]:.3f}, {rx[1]:.3f}, {rx[2]:.3f}; max|z_i|/kb_i = {rz[0]:.3f},"
         f" {rz[1]:.3f}, {rz[2]:.3f}. x2 comes closest because the reference's own speed peaks at"
         f" {cfg.reference.bounds[1] / cfg.kc[1]:.3f} kc2.",
-        "Along the continuous closed loop dV/dt equals the derivation's prediction to rounding,"
-        " and (37) and (42) hold at every sample, with W* fitted by least squares to the visited"
-        " states.",
+        "Along the continuous closed loop, with W* fitted by least squares to the visited states:"
+        + "; ".join(
+            f" {r.quantity} = {r.value:.3g} ({_result(r)})"
+            for r in rep.rows
+            if r.section.startswith("Lyapunov") and r.ok is not None
+        )
+        + ".",
         f"The constants are a = {A.a:.4g}, b = {A.b:.4g}, b/a = {A.b / A.a:.4g}:"
         f" (45) bounds |z1| by"
         f" {A.z1_bound_final:.6g} rad against kb1 = {A.kb1:.6g} rad, which is "
@@ -74,7 +78,8 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
             if A.vacuous
             else "below kb1."
         ),
-        f"Every constraint holds up to Ts = {rep.ts_max * 1e3:.4g} ms: the controller must run at"
+        f"The largest Ts found to keep every constraint is {rep.ts_max * 1e3:.4g} ms (sweep, then"
+        f" bisection): the controller must run at"
         f" {1 / rep.ts_max / 1e3:.3g} kHz or faster; the configured Ts = {ct.Ts * 1e3:g} ms"
         f" ({1 / ct.Ts / 1e3:g} kHz) leaves a factor {rep.ts_max / ct.Ts:.2f}.",
     ]
