@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from codegen.config import Config
+from codegen.plant import param_values
 from verify import kernel, lyapunov, points, simulate
 from verify import tolerances as tol
 
@@ -117,7 +118,7 @@ def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarr
     prefix = "ehs_ctrl_"
     c = simulate.new_controller(ffi, lib, cfg)
     tr = simulate.closed_loop(ffi, lib, cfg, duration=duration, continuous=True)
-    pp = ffi.new("double[]", simulate.param_values(cfg.plant))
+    pp = ffi.new("double[]", param_values(cfg.plant))
     inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
     r1, r2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
     W1, W2 = ffi.new("double[]", r1), ffi.new("double[]", r2)
