@@ -67,8 +67,11 @@ def _u_figure(runs: dict, title: str, u_max: float) -> bytes:
 def render(cfg: Config, rep: Report) -> dict[str, bytes]:
     """{file name: PNG bytes} for every figure of the report."""
     blf = {"BLF controller": rep.runs["zoh"]}
+    # the unlimited run first, so the valve-limited one is drawn on top of its wider swings
     quad = {
-        k.replace("quad ", "quadratic V, "): v for k, v in rep.runs.items() if k.startswith("quad")
+        k.replace("quad ", "quadratic V, "): v
+        for k, v in sorted(rep.runs.items(), key=lambda kv: "without" not in kv[0])
+        if k.startswith("quad")
     }
     figs = {
         "fig03_x1.png": _state_figure(cfg, blf, 0, "Fig. 3: x1 and y_d"),
