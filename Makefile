@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
 
-.PHONY: help generate check-generated test verify bench lint clean
+.PHONY: help generate check-generated test verify bench inspect lint clean
 
 help:
 	@echo "make generate         write generated/ from $(CONFIG)"
@@ -13,6 +13,7 @@ help:
 	@echo "make verify           build the C, check it against references, print the table"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
 	@echo "make bench            print wall-time figures (no assertions)"
+	@echo "make inspect          print alpha2 and Xi, write docs/derivation.md (NAMES=... FORMAT=...)"
 	@echo "make lint             ruff"
 
 $(STAMP): pyproject.toml
@@ -34,6 +35,11 @@ verify: $(STAMP)
 
 bench: $(STAMP)
 	$(VPY) -m verify.bench --config $(CONFIG)
+
+NAMES  ?= alpha2 Xi
+FORMAT ?= text
+inspect: $(STAMP)
+	$(VPY) -m codegen inspect $(NAMES) --format $(FORMAT) --config $(CONFIG) --docs docs/derivation.md
 
 lint: $(STAMP)
 	$(VPY) -m ruff check codegen verify tests

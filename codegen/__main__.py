@@ -1,4 +1,4 @@
-"""Command line: ``python -m codegen generate|check [--config FILE] [--out DIR]``."""
+"""Command line: ``python -m codegen generate|check|inspect`` (``--help`` for each)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from codegen import config, emit
+from codegen import backstepping, config, emit, inspect
+from codegen.config import BARRIERS
 
 DEFAULT_CONFIG = Path("configs/paper.toml")
 
@@ -22,9 +23,18 @@ def main(argv: list[str] | None = None) -> int:
         p = sub.add_parser(name, help=text)
         p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
         p.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
+    p = sub.add_parser("inspect", help="print named expressions of the derivation")
+    p.add_argument("names", nargs="*", help="expressions to print (default: list them)")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
+    p.add_argument("--format", choices=inspect.FORMATS, default="text")
+    p.add_argument("--barrier", choices=BARRIERS, default=None, help="default: the config's")
+    p.add_argument("--no-simplify", action="store_true", help="CSE only, no sympy.simplify")
+    p.add_argument("--docs", type=Path, default=None, help="also write this derivation.md")
     args = ap.parse_args(argv)
     try:
         cfg = config.load(args.config)
+        if args.command == "inspect":
+            return _inspect(cfg, args)
         files = emit.render(cfg)
         if args.command == "generate":
             for path in emit.write(files, args.out):
@@ -53,6 +63,21 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:  # ConfigError included: the message names field, value and rule
         print(f"error: {e}", file=sys.stderr)
         return 2
+
+
+def _inspect(cfg: config.Config, args) -> int:
+    law = backstepping.derive(cfg, args.barrier)
+    if not args.names and args.docs is None:
+        print("expressions:", ", ".join(sorted(law.terms)))
+        return 0
+    for name in args.names:
+        text = inspect.render(inspect.expression(law, name), args.format, not args.no_simplify)
+        print(f"--- {name} ---\n{text}")
+    if args.docs is not None:
+        args.docs.parent.mkdir(parents=True, exist_ok=True)
+        args.docs.write_text(inspect.derivation_markdown(law, cfg.name))
+        print(f"wrote {args.docs}")
+    return 0
 
 
 if __name__ == "__main__":

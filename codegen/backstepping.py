@@ -256,6 +256,7 @@ def derive(cfg: Config, barrier: str | None = None, form: Form = DERIVED) -> Law
             net = step.network
             v -= ca.dot(net.weights, net.basis) + xi
             laws[net.name] = net.sigma_inv * (xi * net.basis - net.tau * net.weights)
+            terms[f"d{net.name}"] = laws[net.name]
             dW.append(laws[net.name])
             done_nets.append(net)
         if i > 0:
