@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from codegen import __version__, lyapunov
-from codegen.backstepping import KERNEL_PARAM_NAMES, derive
+from codegen.backstepping import DERIVED, KERNEL_PARAM_NAMES, Form, derive
 from codegen.config import Config
 from codegen.cprint import DOUBLE, FLOAT, RealType, print_function
 from codegen.plant import PARAM_NAMES, Model, param_values
@@ -64,8 +64,8 @@ def _render(name: str, **values: object) -> str:
     return Template((TEMPLATES / name).read_text()).substitute(**values)
 
 
-def _law_kernel(cfg: Config, build: Build) -> str:
-    law = derive(cfg, build.barrier)
+def _law_kernel(cfg: Config, build: Build, form: Form) -> str:
+    law = derive(cfg, build.barrier, form)
     f = law.function()
     # Merge subexpressions that the derivation built twice (e.g. S1 inside alpha2 and its
     # partials), then print the arithmetic.
@@ -126,8 +126,12 @@ def check_init_accepts_defaults(cfg: Config, real: RealType) -> None:
         )
 
 
-def render_controller(cfg: Config, build: Build) -> dict[str, str]:
-    """Header and source of one controller build, as {file name: text}."""
+def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[str, str]:
+    """Header and source of one controller build, as {file name: text}.
+
+    ``form`` other than DERIVED builds the paper's printed (34) instead, to simulate its effect
+    (never for generated/).
+    """
     check_init_accepts_defaults(cfg, build.real)
     lit = build.real.literal
     # Before the finiteness check: at |z_i| = kb_i the next z is 1/0, and that is a barrier
@@ -164,7 +168,7 @@ def render_controller(cfg: Config, build: Build) -> dict[str, str]:
         "ctrl.c.in",
         **common,
         header=f"{build.stem}.h",
-        kernel=_law_kernel(cfg, build),
+        kernel=_law_kernel(cfg, build, form),
         zero=lit(0.0),
         one=lit(1.0),
         four=lit(4.0),
@@ -220,11 +224,11 @@ def render_lyapunov(cfg: Config) -> dict[str, str]:
     }
 
 
-def render(cfg: Config) -> dict[str, str]:
-    """Every file of generated/, as {file name: text}."""
+def render(cfg: Config, form: Form = DERIVED) -> dict[str, str]:
+    """Every file of generated/, as {file name: text} (``form``: see render_controller)."""
     files: dict[str, str] = {}
     for build in BUILDS:
-        files.update(render_controller(cfg, build))
+        files.update(render_controller(cfg, build, form))
     files.update(render_plant(cfg))
     files.update(render_lyapunov(cfg))
     return dict(sorted(files.items()))
