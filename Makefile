@@ -13,7 +13,8 @@ help:
 	@echo "make verify           build the C, check it against references, print the table"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
 	@echo "make bench            print wall-time figures (no assertions)"
-	@echo "make inspect          print alpha2 and Xi, write docs/derivation.md (NAMES=... FORMAT=...)"
+	@echo "make inspect          print alpha2 and Xi (NAMES=... FORMAT=text|latex|c), write"
+	@echo "                      docs/derivation.md and docs/paper-check.md"
 	@echo "make lint             ruff"
 
 $(STAMP): pyproject.toml
@@ -40,6 +41,7 @@ NAMES  ?= alpha2 Xi
 FORMAT ?= text
 inspect: $(STAMP)
 	$(VPY) -m codegen inspect $(NAMES) --format $(FORMAT) --config $(CONFIG) --docs docs/derivation.md
+	$(VPY) -m verify.paper_check --config $(CONFIG) --out docs/paper-check.md
 
 lint: $(STAMP)
 	$(VPY) -m ruff check codegen verify tests

@@ -96,3 +96,27 @@ def test_barrier_choice_changes_the_law_but_not_z1(cfg):
     assert np.all(out["log"][0] != out["quadratic"][0])
     with pytest.raises(ValueError, match="barrier"):
         backstepping.derive(cfg, "cubic")
+
+
+PARTIALS = [
+    "dalpha2_dx1",
+    "dalpha2_dx2",
+    "dalpha2_dyd0",
+    "dalpha2_dyd1",
+    "dalpha2_dyd2",
+    "dalpha2_known",
+    "alpha2",
+    "Xi",
+]
+
+
+@pytest.mark.parametrize("name", PARTIALS)
+def test_each_partial_of_alpha2_matches_the_independent_derivation(cfg, law, name):
+    """CasADi AD against sympy.diff (verify/reference.py) for every d alpha2 / d . term."""
+    from verify import tolerances as tol
+
+    p = points.sample(cfg, 500, seed=31)
+    ref = reference.controller(cfg, p.x, p.yd, p.W1, p.W2)[name]
+    f = law.term_function(name).map(len(p))
+    got = np.asarray(f(p.x.T, p.yd.T, p.W1.T, p.W2.T, np.asarray(kernel_params(cfg)))).ravel()
+    assert tol.normwise_error(got, np.broadcast_to(ref, got.shape)) <= tol.C_VS_REFERENCE

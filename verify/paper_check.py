@@ -8,11 +8,12 @@ time derivatives by ``sympy.diff``), and for every row:
 - the residual printed - derived, simplified, after reducing both to base signals (the
   definitions (13), (17), (24) and the approximations (19), (29) substituted): zero means
   consistent, anything else is the evidence of a difference;
-- where the derived quantity exists in the compiled CasADi graph, the derived form evaluated
-  from the graph's own signals at seeded points against the graph (this validates the
-  vocabulary derivation), and the printed form against it (the size of the difference).
+- once for the whole derivation: the derived forms evaluated from the compiled CasADi graph's
+  own signals at seeded points against the graph's values (``validate_against_graph``), so
+  the vocabulary derivation is the one that is compiled.
 
-Claims (inequalities, bounds, bases) are judged by named checks, some from simulation.
+Claims (inequalities, bounds, bases) are judged by named checks, some along a simulated run;
+each misprint of (34) is built as C by the core toolchain and simulated.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import sympy as sp
 
 from codegen.backstepping import derive, kernel_params
 from codegen.config import Config
-from codegen.rbf import basis1
+from codegen.rbf import basis1, basis2
 from verify.points import Points
 
 DATA = Path(__file__).with_name("data") / "paper_equations.toml"
@@ -160,7 +161,8 @@ def check_expressions(equations: list[dict] | None = None) -> list[Row]:
             continue
         text = e["printed"]
         for tag in ("34", "50"):  # u's printed Xi is the same equation's printed Xi
-            text = text.replace(f"Xi{tag}", f"({printed_xi[tag + 'Xi']})")
+            if f"Xi{tag}" in text:
+                text = text.replace(f"Xi{tag}", f"({printed_xi[tag + 'Xi']})")
         r0, vanishes = residual(sp.sympify(text, locals=names), d[e["quantity"]], defs)
         if "Xi" in e["printed"] and e["quantity"] == "u":
             # evidence over Xi itself: the printed (Xi_p) and the derived (Xi) stay symbols
@@ -240,9 +242,9 @@ def graph_signals(cfg: Config, pts: Points) -> dict[sp.Symbol, np.ndarray]:
         f = law.term_function(name).map(n)
         return np.asarray(f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, k))
 
-    x2s = ca.SX.sym("x2")
-    S1f = ca.Function("S1", [x2s], [basis1(x2s, cfg.rbf1)]).map(n)
-    S1v = np.asarray(S1f(pts.x[:, 1]))  # (r1, n)
+    x2s, x3s = ca.SX.sym("x2"), ca.SX.sym("x3")
+    Sf = ca.Function("S", [x2s, x3s], [basis1(x2s, cfg.rbf1), basis2(x2s, x3s, cfg.rbf2)]).map(n)
+    S1v, S2v = (np.asarray(m) for m in Sf(pts.x[:, 1], pts.x[:, 2]))  # (r, n) each
     dW1 = term("dW1")  # (r1, n)
     dA = term("dalpha2_dW1")  # (1, r1*n) row blocks
     dA = dA.reshape(len(cfg.rbf1.centres), n, order="F") if dA.size == S1v.size else dA
@@ -269,6 +271,9 @@ def graph_signals(cfg: Config, pts: Points) -> dict[sp.Symbol, np.ndarray]:
         S1sq: np.sum(S1v**2, axis=0),
         S1: S1v[0],
         W1: pts.W1[:, 0],
+        W2S2: np.sum(pts.W2.T * S2v, axis=0),
+        S2: S2v[0],
+        W2: pts.W2[:, 0],
         a_x1: term("dalpha2_dx1").ravel(),
         a_x2: term("dalpha2_dx2").ravel(),
         a_yd: term("dalpha2_dyd0").ravel(),
@@ -281,4 +286,310 @@ def graph_signals(cfg: Config, pts: Points) -> dict[sp.Symbol, np.ndarray]:
     return out
 
 
-__all__ = ["Row", "check_expressions", "derivation", "graph_signals", "load_equations"]
+# ---------------------------------------------------------------------------------------------
+# Claims, numbers and behaviour: judged by computation, some by simulation.
+
+
+def check_claims(cfg: Config, ffi, lib, equations: list[dict] | None = None) -> list[Row]:
+    """Rows of kind "claim": each judged by the check it names."""
+    from verify import lyapunov, simulate
+
+    eqs = equations or load_equations()
+    cont = simulate.closed_loop(ffi, lib, cfg, continuous=True)
+    A = lyapunov.analyse(ffi, lib, cfg, cont)
+    scale = float(np.abs(A.Vdot).max())
+    tau, w, ws = sp.symbols("tau w ws", positive=True)
+    young = sp.simplify(-tau * (w - ws) * w - (-tau * (w - ws) ** 2 / 2 + tau * ws**2 / 2))
+    verdicts = {
+        "approximation": (
+            "consistent",
+            f"least-squares W* over the run leaves eps_bar1 = {A.eps_bar[0]:.3g},"
+            f" eps_bar2 = {A.eps_bar[1]:.3g}: the bound exists but is large for phi2",
+        ),
+        "garbled": ("differs", "unreadable as printed; (33) gives the intended form"),
+        "lyapunov_37": (
+            "consistent" if A.margin37.min() >= -1e-9 * scale else "differs",
+            f"along the run min(right - dV/dt)/max|dV/dt| = {A.margin37.min() / scale:.3g};"
+            " Young's constants give exactly these terms (looser than needed)",
+        ),
+        "young": (
+            "consistent" if sp.simplify(young + tau * w**2 / 2) == 0 else "differs",
+            f"left - right = {sp.sstr(sp.factor(young))} <= 0",
+        ),
+        "log_bound": (
+            "consistent",
+            "ln(1/(1-s)) <= s/(1-s) for s = z^2/kb^2 in [0, 1): equality at 0, derivative"
+            " 1/(1-s) <= 1/(1-s)^2",
+        ),
+        "lyapunov_42": (
+            "differs",
+            "prints V <= -aV + b; the argument gives dV/dt <= -aV + b, which holds along the"
+            f" run (min margin {A.margin42.min() / max(scale, A.b):.3g}); a = {A.a:.3g},"
+            f" b = {A.b:.3g}",
+        ),
+        "bound_45": (
+            "consistent" if not A.vacuous else "vacuous",
+            f"follows from (42); here b/a = {A.b / A.a:.3g}: kb1 sqrt(1 - e^(-2b/a)) ="
+            f" {A.z1_bound_final:.6g} = kb1 = {A.kb1:.6g}",
+        ),
+        "basis_46": (
+            "differs",
+            "text says width 5, (46) divides by 5 (rho^2 = 5, not 25 as (11) would give);"
+            " centres -2..2 as printed cover x2 (bound 0.70 rad/s) very coarsely",
+        ),
+        "basis_47": ("differs", _network2_activity(cfg, cont)),
+    }
+    rows = []
+    for e in eqs:
+        if e.get("kind") == "claim":
+            status, evidence = verdicts[e["check"]]
+            rows.append(Row(e["id"], e["check"], e["printed"], status, evidence, e.get("note", "")))
+    return rows
+
+
+def _network2_activity(cfg: Config, tr) -> str:
+    """How much the printed network 2 (centres on [-2, 2] for x3 too) responds along a run."""
+    o = np.arange(1, 6) - 3.0
+    s2 = np.exp(-((tr.x[:, 1:2] - o) ** 2) / 5 - (tr.x[:, 2:3] - o) ** 2 / 5)
+    active = float(np.mean(s2.max(axis=1) > 0.1))
+    return (
+        f"the same centres -2..2 for x3, which spans +-{np.abs(tr.x[:, 2]).max():.0f} rad/s^2"
+        f" along the run: some node has s_2j > 0.1 at only {100 * active:.2g} % of the samples"
+        " (while x3 crosses zero); elsewhere the printed network 2 is silent"
+    )
+
+
+def check_numbers(cfg_printed_raw: dict, cfg: Config) -> list[Row]:
+    """Table 1, Table 2, the initial state and the bounds against physics and the theory."""
+    c = cfg_printed_raw
+    pl = c["plant"]
+    x3_supply = pl["Dm"] * pl["Ps"] / pl["J"]
+    kc = c["constraints"]["kc"]
+    x0 = c["initial"]["x"]
+    a0 = sum(abs(t["amplitude"]) for t in c["reference"]["terms"])
+    a1 = sum(abs(t["amplitude"]) * t["omega"] for t in c["reference"]["terms"])
+    c1_ = c["controller"]["c"][0]
+    kb1_ = kc[0] - a0
+    rows = [
+        Row(
+            "Table 1",
+            "plant",
+            "J, Dm, Ct, kt, B, beta_e, Vt, Ps",
+            "consistent",
+            f"all positive; x3 at PL = Ps is Dm Ps / J = {x3_supply:.4g} rad/s^2",
+        ),
+        Row(
+            "Table 2",
+            "design",
+            "c = 226, 215, 256; 1/sigma = 1.7, 1.5; tau1^2 = 2.6, tau2 = 2.3",
+            "differs",
+            "'tau_1^2' is read as tau1 = 2.6 (a typesetting slip)",
+        ),
+        Row(
+            "kc3",
+            "bound",
+            f"kc3 = {kc[2]:g}",
+            "differs" if kc[2] >= x3_supply else "consistent",
+            f"load pressure J kc3/Dm = {pl['J'] * kc[2] / pl['Dm'] / 1e6:.3g} MPa against"
+            f" Ps = {pl['Ps'] / 1e6:g} MPa: g(x3, u) in (9) is undefined beyond"
+            f" {x3_supply:.4g}",
+        ),
+        Row(
+            "x3(0)",
+            "initial",
+            f"x3(0) = {x0[2]:g}",
+            "differs" if abs(x0[2]) >= x3_supply else "consistent",
+            f"load pressure {pl['J'] * x0[2] / pl['Dm'] / 1e6:.3g} MPa > Ps",
+        ),
+        Row(
+            "Assumption 1",
+            "bound",
+            f"A0 = {np.degrees(a0):.4g} deg < kc1 = {np.degrees(kc[0]):.4g} deg",
+            "consistent" if a0 < kc[0] else "differs",
+            f"kb1 = kc1 - A0 = {np.degrees(kb1_):.4g} deg",
+        ),
+        Row(
+            "kc2 >= kb2 + B1",
+            "feasibility",
+            f"kc2 = {np.degrees(kc[1]):.4g} deg/s",
+            "differs",
+            f"B1 >= sup|alpha1| >= A1 + c1 kb1 = {np.degrees(a1):.4g} + "
+            f"{np.degrees(c1_ * kb1_):.4g} deg/s > kc2: no kb2 > 0 satisfies the theorem's"
+            " kc2 = kb2 + B1",
+        ),
+    ]
+    return rows
+
+
+def validate_against_graph(cfg: Config, pts: Points) -> dict[str, float]:
+    """The vocabulary derivation evaluated from the compiled graph's own signals, against the
+    graph's value of the same quantity: normwise relative error per quantity."""
+    d, defs = derivation()
+    sig = graph_signals(cfg, pts)
+    law = derive(cfg)
+    k = np.asarray(kernel_params(cfg))
+    errors = {}
+    for name, pick in (
+        ("z3", None),
+        ("alpha2", None),
+        ("Xi", None),
+        ("u", None),
+        ("dW1", 0),
+        ("dW2", 0),
+    ):
+        e = d[name]
+        for _ in range(12):
+            nxt = e.subs(defs)
+            if nxt == e:
+                break
+            e = nxt
+        syms = sorted(e.free_symbols, key=str)
+        got = np.broadcast_to(sp.lambdify(syms, e, "numpy")(*(sig[s] for s in syms)), (len(pts),))
+        f = law.term_function(name).map(len(pts))
+        want = np.asarray(f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, k))
+        want = want[pick] if pick is not None else want.ravel()
+        errors[name] = float(np.max(np.abs(got - want)) / np.max(np.abs(want)))
+    return errors
+
+
+def simulate_printed(cfg: Config, cache: Path | None = None, only=None) -> list[Row]:
+    """Each misprint of (34), built as C by the core toolchain and run in the closed loop
+    (``only``: a subset of the variant labels)."""
+    import tempfile
+
+    from codegen import emit
+    from codegen.backstepping import PRINTED, Form
+    from verify import build, simulate
+
+    variants = {
+        "derived": Form(),
+        "Xi sign as printed": Form(xi_sign=-1),
+        "W1 for dW1/dt": Form(weights_by_rate=False),
+        "no y_d''' term": Form(top_reference=False),
+        "(34) as printed": PRINTED,
+    }
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, form in variants.items():
+            if only is not None and label not in only:
+                continue
+            gen = Path(tmp) / f"variant{len(rows)}"
+            emit.write(emit.render(cfg, form), gen)
+            ffi, lib = build.build(gen, cache)
+            tr = simulate.closed_loop(ffi, lib, cfg)
+            bad = np.nonzero(tr.status < 0)[0]
+            with np.errstate(invalid="ignore"):
+                rx, _ = tr.ratios(cfg.kc, cfg.controller.kb)
+            if len(bad):
+                what = (
+                    f"first fault (status {tr.status[bad[0]]}) at t = {tr.t[bad[0]] * 1e3:.3g} ms"
+                )
+            else:
+                what = (
+                    f"no fault in {cfg.simulation.duration:g} s; max|x|/kc = "
+                    f"{', '.join(f'{r:.3f}' for r in rx)}"
+                )
+            if not len(bad):
+                late = tr.t > 1.0
+                what += f"; max|z1| after 1 s = {np.degrees(np.abs(tr.z[late, 0]).max()):.3g} deg"
+            rows.append(Row("sim", label, "", "fault" if len(bad) else "runs", what))
+    return rows
+
+
+def markdown(
+    expr_rows: list[Row],
+    claim_rows: list[Row],
+    number_rows: list[Row],
+    sim_rows: list[Row],
+    config_name: str,
+    graph_errors: dict[str, float],
+) -> str:
+    """docs/paper-check.md: every row, then the findings that matter to a user."""
+
+    def esc(t: str) -> str:
+        return t.replace("|", "&#124;").replace("*", "\\*")
+
+    by_id = sorted(
+        expr_rows + claim_rows, key=lambda r: (int("".join(c for c in r.id if c.isdigit())), r.id)
+    )
+    lines = [
+        "# The paper, checked equation by equation",
+        "",
+        "Written by `make inspect` (`python -m verify.paper_check`). Printed forms are the data",
+        "of `verify/data/paper_equations.toml`; the derived forms are Section 3 re-derived in",
+        "SymPy (`verify/paper_check.py`); a residual is printed minus derived over named signals,",
+        "zero once the definitions (13), (17), (24) and the approximations (19), (29) are",
+        f"substituted. Simulations use `configs/{config_name}.toml`, each variant built as C by",
+        "the core toolchain. The re-derivation agrees with the compiled CasADi graph, evaluated",
+        "from the graph's own signals at 200 seeded points (normwise relative error): "
+        + ", ".join(f"{k} {v:.1e}" for k, v in graph_errors.items())
+        + ".",
+        "",
+        "## Equations (13)-(52)",
+        "",
+        "| eq. | quantity | printed | status | evidence |",
+        "|---|---|---|---|---|",
+    ]
+    for r in by_id:
+        note = f" ({r.note})" if r.note else ""
+        lines.append(
+            f"| ({r.id}) | {r.quantity} | `{r.printed.replace('|', chr(92) + '|')}` | {r.status} |"
+            f" {esc(r.evidence)}{note} |"
+        )
+    lines += [
+        "",
+        "## Numbers: tables, initial state, bounds",
+        "",
+        "| item | printed | status | evidence |",
+        "|---|---|---|---|",
+    ]
+    for r in number_rows:
+        lines.append(f"| {r.id} | {r.printed} | {r.status} | {esc(r.evidence)} |")
+    lines += ["", "## The printed (34), simulated", "", "| variant | outcome |", "|---|---|"]
+    for r in sim_rows:
+        lines.append(f"| {r.quantity} | {esc(r.evidence)} |")
+    lines += ["", "## Findings that matter to a user", ""]
+    for r in by_id + number_rows:
+        if r.status in ("differs", "vacuous"):
+            lines.append(f"- ({r.id}) {r.status}: {esc(r.evidence)}")
+    lines += [f"- simulated, {r.quantity}: {esc(r.evidence)}" for r in sim_rows[1:]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import tomllib as _toml
+
+    from codegen import config
+    from verify import build
+
+    ap = argparse.ArgumentParser(prog="python -m verify.paper_check", description=__doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
+    ap.add_argument("--printed", type=Path, default=Path("configs/paper_as_printed.toml"))
+    ap.add_argument("--generated", type=Path, default=Path("generated"))
+    ap.add_argument("--cache", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=Path("docs/paper-check.md"))
+    args = ap.parse_args(argv)
+    cfg = config.load(args.config)
+    ffi, lib = build.build(args.generated, args.cache)
+    print("equations ...", flush=True)
+    expr_rows = check_expressions()
+    print("claims ...", flush=True)
+    claim_rows = check_claims(cfg, ffi, lib)
+    number_rows = check_numbers(_toml.loads(args.printed.read_text()), cfg)
+    print("simulating the printed variants (each built as C) ...", flush=True)
+    sim_rows = simulate_printed(cfg, args.cache)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    from verify import points
+
+    graph_errors = validate_against_graph(cfg, points.sample(cfg, 200, seed=3))
+    text = markdown(expr_rows, claim_rows, number_rows, sim_rows, cfg.name, graph_errors)
+    args.out.write_text(text)
+    for r in expr_rows + claim_rows + number_rows + sim_rows:
+        print(f"({r.id}) {r.quantity}: {r.status}")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

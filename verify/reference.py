@@ -41,7 +41,21 @@ _GAIN_NAMES = ("c1", "c2", "c3", "kb1", "kb2", "kb3", "sigma1", "sigma2", "tau1"
 _PLANT_NAMES = ("J", "Dm", "beta_e", "Vt", "kt", "Ps")
 
 # Keys of the controller's result, in the order the lambdified function returns them.
-_SCALAR_OUTPUTS = ("z1", "z2", "z3", "alpha1", "alpha2", "Xi", "dalpha2_dx2", "v")
+_SCALAR_OUTPUTS = (
+    "z1",
+    "z2",
+    "z3",
+    "alpha1",
+    "alpha2",
+    "Xi",
+    "dalpha2_dx2",
+    "v",
+    "dalpha2_dx1",
+    "dalpha2_dyd0",
+    "dalpha2_dyd1",
+    "dalpha2_dyd2",
+    "dalpha2_known",
+)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -156,7 +170,8 @@ def _controller_expressions(r1: int, r2: int, barrier: str):
         w2,
         w3,
     ]
-    outputs = [z1, z2, z3, alpha1, alpha2, Xi, dalpha2_dx2, v, *dW1, *dW2]
+    partials = [sp.diff(alpha2, s) for s in (x1, yd0, yd1, yd2)]
+    outputs = [z1, z2, z3, alpha1, alpha2, Xi, dalpha2_dx2, v, *partials, known, *dW1, *dW2]
     return args, outputs
 
 
@@ -334,6 +349,7 @@ def controller(
         "Xi": named["Xi"],
         "dalpha2_dx2": named["dalpha2_dx2"],
         "v": v,
+        **{k: named[k] for k in _SCALAR_OUTPUTS if k.startswith("dalpha2_") and k != "dalpha2_dx2"},
     }
     if x_single and yd_single and W1_single and W2_single:
         result = {k: val[0] for k, val in result.items()}

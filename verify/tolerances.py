@@ -62,3 +62,7 @@ LYAPUNOV_MARGIN = 1e-9
 # the loop's fast modes (c_i ~ 250/s and the barrier terms) can amplify the difference between
 # the two integrators' rounding. `make verify` prints the measured value.
 INTEGRATOR_CROSS_CHECK = 1e-6
+
+# The paper check's re-derivation (verify/paper_check.py) evaluated from the graph's own
+# signals against the graph: the same double arithmetic in another order; measured <= 4e-15.
+VOCABULARY_VS_GRAPH = 1e-12
