@@ -102,18 +102,13 @@ def to_sympy(f: ca.Function, inputs: list[list[sp.Expr]]) -> list[sp.Expr]:
     return [sp.Matrix(o) if len(o) > 1 else o[0] for o in outs]
 
 
-def _clean(expr: sp.Expr) -> sp.Expr:
-    """Piecewise selectors of sign(v) read as the (4) sign function they encode."""
-    return expr.replace(lambda e: isinstance(e, sp.Piecewise), lambda e: sp.piecewise_fold(e))
-
-
 def expression(law: Law, name: str) -> sp.Expr:
     """One named intermediate of the law as a SymPy expression (exactly as compiled)."""
     if name not in law.terms:
         raise ValueError(f"no expression named {name!r}; available: {', '.join(sorted(law.terms))}")
     f = ca.Function(name, law.inputs, [ca.densify(law.terms[name])])
     (out,) = to_sympy(f, input_symbols(law))
-    return _clean(out)
+    return out
 
 
 def render(expr: sp.Expr, fmt: str = "text", simplify: bool = True) -> str:

@@ -30,7 +30,7 @@ def test_lyapunov_along_the_compiled_controller(cfg, clib, continuous):
     assert A.margin37.min() >= -tol.LYAPUNOV_MARGIN * scale
     assert A.margin42.min() >= -tol.LYAPUNOV_MARGIN * max(scale, A.b)
     assert A.a == pytest.approx(min(2 * min(cfg.controller.c), 2.3 * 1.5, 2.6 * 1.7))
-    # the fit is a real least-squares fit: it beats the zero weights on the visited states
+    # a sanity bound on the fit: the residual of phi1 stays within the scale of the weights
     assert A.eps_bar[0] < np.abs(lyapunov.ideal_weights(cfg, continuous)[0]).max() * 10
 
 

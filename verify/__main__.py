@@ -71,7 +71,8 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
         f" {A.z1_bound_final:.6g} rad against kb1 = {A.kb1:.6g} rad, which is "
         + (
             "vacuous: the theorem's tracking bound says nothing here. b is dominated by"
-            f" eps_bar2 = {A.eps_bar[1]:.3g} (5 Gaussians cannot represent phi2, of order 1e5)"
+            f" eps_bar2 = {A.eps_bar[1]:.3g} ({len(cfg.rbf2.centres)} Gaussians cannot represent"
+            " phi2 along the run)"
             " and by"
             " |W*|^2 (a is only min(tau_i/sigma_i) = "
             f"{min(ct.tau[0] / ct.sigma[0], ct.tau[1] / ct.sigma[1]):.3g} 1/s)."
