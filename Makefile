@@ -5,13 +5,14 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
 
-.PHONY: help generate check-generated test verify bench inspect lint clean
+.PHONY: help generate check-generated test verify firmware bench inspect lint clean
 
 help:
 	@echo "make generate         write generated/ from $(CONFIG)"
 	@echo "make test             run the test suite (pytest)"
 	@echo "make verify           build the C, check it against references, print the table"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
+	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU, write docs/firmware.md"
 	@echo "make bench            print wall-time figures (no assertions)"
 	@echo "make inspect          print alpha2 and Xi (NAMES=... FORMAT=text|latex|c), write"
 	@echo "                      docs/derivation.md and docs/paper-check.md"
@@ -33,6 +34,9 @@ test: $(STAMP)
 
 verify: $(STAMP)
 	$(VPY) -m verify --config $(CONFIG)
+
+firmware: $(STAMP)
+	$(VPY) -m verify.firmware --config $(CONFIG)
 
 bench: $(STAMP)
 	$(VPY) -m verify.bench --config $(CONFIG)

@@ -49,18 +49,9 @@ class RealType:
 DOUBLE = RealType("double", "", "")
 FLOAT = RealType("float", "f", "f")
 
-_BINARY = {
-    ca.OP_ADD: "+",
-    ca.OP_SUB: "-",
-    ca.OP_MUL: "*",
-    ca.OP_DIV: "/",
-    ca.OP_LT: "<",
-    ca.OP_LE: "<=",
-    ca.OP_EQ: "==",
-    ca.OP_NE: "!=",
-    ca.OP_AND: "&&",
-    ca.OP_OR: "||",
-}
+_BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
+_COMPARE = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
+_LOGICAL = {ca.OP_AND: "&&", ca.OP_OR: "||"}
 _UNARY_CALL = {
     ca.OP_EXP: "exp",
     ca.OP_SQRT: "sqrt",
@@ -121,6 +112,10 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
             rhs = real.literal(float(f.instruction_constant(k)))
         elif op == ca.OP_ASSIGN:
             rhs = w[0]
+        elif op in _LOGICAL:  # on reals: nonzero (NaN too) is true, as in C and CasADi
+            rhs = f"(({w[0]} != {zero}) {_LOGICAL[op]} ({w[1]} != {zero})) ? {one} : {zero}"
+        elif op in _COMPARE:  # a real 1 or 0, without converting C's int result (MISRA 10.5)
+            rhs = f"({w[0]} {_COMPARE[op]} {w[1]}) ? {one} : {zero}"
         elif op in _BINARY:
             rhs = f"{w[0]} {_BINARY[op]} {w[1]}"
         elif op == ca.OP_NEG:
@@ -132,7 +127,7 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
         elif op == ca.OP_INV:
             rhs = f"{one} / {w[0]}"
         elif op == ca.OP_NOT:
-            rhs = f"!{w[0]}"
+            rhs = f"({w[0]} == {zero}) ? {one} : {zero}"
         elif op == ca.OP_SIGN:
             rhs = f"({w[0]} > {zero}) ? {one} : (({w[0]} < {zero}) ? -{one} : {zero})"
         elif op == ca.OP_IF_ELSE_ZERO:
@@ -143,14 +138,10 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
             rhs = f"{real.call(_BINARY_CALL[op])}({w[0]}, {w[1]})"
         else:
             raise ValueError(f"{f.name()}: CasADi operation {op} has no C printing rule")
-        # Comparisons give int; the cast keeps every assignment in the real type.
-        if op in (ca.OP_LT, ca.OP_LE, ca.OP_EQ, ca.OP_NE, ca.OP_AND, ca.OP_OR, ca.OP_NOT):
-            rhs = f"({ctype})({rhs})"
         lines.append(f"  {r} = {rhs};")
     params = [f"const {ctype} *{n}" for n in ins] + [f"{ctype} *{n}" for n in outs]
-    decl = ", ".join(f"w{i}" for i in sorted(used))
     sig = f"static void {name}({', '.join(params)})"
-    body = [f"  {ctype} {decl};"] if used else []
+    body = [f"  {ctype} w{i};" for i in sorted(used)]  # one per declaration (MISRA 12.3)
     body += [
         f"  (void){n};  /* does not enter this function */"
         for i, n in enumerate(ins)

@@ -181,6 +181,10 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
         ),
         defaults=_defaults(cfg, build.real),
         barrier_check=barrier_check,
+        # the numerical check only where no barrier fault came first
+        unless_barrier=f"(status == {build.prefix.upper()}OK) && "
+        if build.barrier == "log"
+        else "",
     )
     return {f"{build.stem}.h": header, f"{build.stem}.c": source}
 

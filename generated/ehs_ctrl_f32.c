@@ -5,6 +5,7 @@
 #include "ehs_ctrl_f32.h"
 
 #include <math.h>
+#include <stddef.h>
 
 /* The fault checks rely on isfinite/isnan; -ffast-math (-ffinite-math-only, -Ofast) lets the
  * compiler assume every value is finite and delete them. */
@@ -17,7 +18,48 @@
 /* ---- kernel: (x, yd, W1, W2, k) -> (u unsaturated, z, dW1/dt, dW2/dt), printed by codegen ---- */
 static void ehs_ctrl_f32_kernel_law(const ehs_ctrl_f32_real *x, const ehs_ctrl_f32_real *yd, const ehs_ctrl_f32_real *W1, const ehs_ctrl_f32_real *W2, const ehs_ctrl_f32_real *k, ehs_ctrl_f32_real *u, ehs_ctrl_f32_real *z, ehs_ctrl_f32_real *dW1, ehs_ctrl_f32_real *dW2)
 {
-  ehs_ctrl_f32_real w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41;
+  ehs_ctrl_f32_real w0;
+  ehs_ctrl_f32_real w1;
+  ehs_ctrl_f32_real w2;
+  ehs_ctrl_f32_real w3;
+  ehs_ctrl_f32_real w4;
+  ehs_ctrl_f32_real w5;
+  ehs_ctrl_f32_real w6;
+  ehs_ctrl_f32_real w7;
+  ehs_ctrl_f32_real w8;
+  ehs_ctrl_f32_real w9;
+  ehs_ctrl_f32_real w10;
+  ehs_ctrl_f32_real w11;
+  ehs_ctrl_f32_real w12;
+  ehs_ctrl_f32_real w13;
+  ehs_ctrl_f32_real w14;
+  ehs_ctrl_f32_real w15;
+  ehs_ctrl_f32_real w16;
+  ehs_ctrl_f32_real w17;
+  ehs_ctrl_f32_real w18;
+  ehs_ctrl_f32_real w19;
+  ehs_ctrl_f32_real w20;
+  ehs_ctrl_f32_real w21;
+  ehs_ctrl_f32_real w22;
+  ehs_ctrl_f32_real w23;
+  ehs_ctrl_f32_real w24;
+  ehs_ctrl_f32_real w25;
+  ehs_ctrl_f32_real w26;
+  ehs_ctrl_f32_real w27;
+  ehs_ctrl_f32_real w28;
+  ehs_ctrl_f32_real w29;
+  ehs_ctrl_f32_real w30;
+  ehs_ctrl_f32_real w31;
+  ehs_ctrl_f32_real w32;
+  ehs_ctrl_f32_real w33;
+  ehs_ctrl_f32_real w34;
+  ehs_ctrl_f32_real w35;
+  ehs_ctrl_f32_real w36;
+  ehs_ctrl_f32_real w37;
+  ehs_ctrl_f32_real w38;
+  ehs_ctrl_f32_real w39;
+  ehs_ctrl_f32_real w40;
+  ehs_ctrl_f32_real w41;
   w0 = x[0];
   w1 = yd[0];
   w0 = w0 - w1;
@@ -262,9 +304,9 @@ static void ehs_ctrl_f32_kernel_law(const ehs_ctrl_f32_real *x, const ehs_ctrl_f
   w11 = k[10];
   w16 = k[11];
   w25 = 0.0e+00f;
-  w25 = (ehs_ctrl_f32_real)(w25 <= w21);
+  w25 = (w25 <= w21) ? 1.0e+00f : 0.0e+00f;
   w28 = (w25 != 0.0e+00f) ? w28 : 0.0e+00f;
-  w25 = (ehs_ctrl_f32_real)(!w25);
+  w25 = (w25 == 0.0e+00f) ? 1.0e+00f : 0.0e+00f;
   w23 = (-1.0e+00f);
   w25 = (w25 != 0.0e+00f) ? w23 : 0.0e+00f;
   w28 = w28 + w25;
@@ -313,24 +355,40 @@ static void ehs_ctrl_f32_kernel_law(const ehs_ctrl_f32_real *x, const ehs_ctrl_f
   dW2[4] = w35;
 }
 
-/* ---- runtime ---- */
+/* ---- runtime ----
+ * Written for MISRA C:2012 where it costs nothing: braces on every body, explicit
+ * precedence, NULL for pointers, one declaration per line. Deviations, each explained in
+ * docs/firmware.md: early returns on invalid input (15.5), public functions that one program
+ * may not call (8.7). */
 
-static int all_finite(const ehs_ctrl_f32_real *v, int n)
+static int ehs_ctrl_f32_all_finite(const ehs_ctrl_f32_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) return 0;
+        if (!isfinite(v[i])) {
+            return 0;
+        }
     }
     return 1;
 }
 
-static int all_positive(const ehs_ctrl_f32_real *v, int n)
+static int ehs_ctrl_f32_all_positive(const ehs_ctrl_f32_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!(isfinite(v[i]) && v[i] > 0.0e+00f)) return 0;
+        if (!(isfinite(v[i]) && (v[i] > 0.0e+00f))) {
+            return 0;
+        }
     }
     return 1;
+}
+
+static void ehs_ctrl_f32_zero(ehs_ctrl_f32_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        v[i] = 0.0e+00f;
+    }
 }
 
 void ehs_ctrl_f32_params_default(ehs_ctrl_f32_params_t *p)
@@ -338,7 +396,9 @@ void ehs_ctrl_f32_params_default(ehs_ctrl_f32_params_t *p)
     int i;
     static const ehs_ctrl_f32_real W1_0[EHS_CTRL_F32_N1] = {1.0e+00f, 2.0e+00f, 3.0e+00f, 8.0e+00f, 2.0e+00f};
     static const ehs_ctrl_f32_real W2_0[EHS_CTRL_F32_N2] = {1.0e+01f, 8.0e+00f, 1.0e+00f, 7.0e+00f, 1.5e+01f};
-    if (!p) return;
+    if (p == NULL) {
+        return;
+    }
     p->c[0] = 2.26e+02f;
     p->c[1] = 2.15e+02f;
     p->c[2] = 2.56e+02f;
@@ -357,23 +417,34 @@ void ehs_ctrl_f32_params_default(ehs_ctrl_f32_params_t *p)
     p->Vt = 1.16e-04f;
     p->kt = 1.1969e-08f;
     p->Ps = 1.0e+07f;
-    for (i = 0; i < EHS_CTRL_F32_N1; ++i) p->W1_0[i] = W1_0[i];
-    for (i = 0; i < EHS_CTRL_F32_N2; ++i) p->W2_0[i] = W2_0[i];
+    for (i = 0; i < EHS_CTRL_F32_N1; ++i) {
+        p->W1_0[i] = W1_0[i];
+    }
+    for (i = 0; i < EHS_CTRL_F32_N2; ++i) {
+        p->W2_0[i] = W2_0[i];
+    }
 }
 
 int ehs_ctrl_f32_init(ehs_ctrl_f32_t *c, const ehs_ctrl_f32_params_t *p)
 {
     ehs_ctrl_f32_real *k;
     int i;
-    if (!c) return EHS_CTRL_F32_ERR_PARAM;
+    if (c == NULL) {
+        return EHS_CTRL_F32_ERR_PARAM;
+    }
     c->ready = 0UL;
-    if (!p) return EHS_CTRL_F32_ERR_PARAM;
-    if (!all_positive(p->c, 3) || !all_positive(p->kb, 3) || !all_positive(p->sigma, 2)
-        || !all_positive(p->tau, 2) || !all_positive(&p->Ts, 1)
-        || !all_positive(&p->J, 1) || !all_positive(&p->Dm, 1) || !all_positive(&p->beta_e, 1)
-        || !all_positive(&p->Vt, 1) || !all_positive(&p->kt, 1) || !all_positive(&p->Ps, 1)
-        || !(isfinite(p->u_max) && p->u_max >= 0.0e+00f)
-        || !all_finite(p->W1_0, EHS_CTRL_F32_N1) || !all_finite(p->W2_0, EHS_CTRL_F32_N2)) {
+    if (p == NULL) {
+        return EHS_CTRL_F32_ERR_PARAM;
+    }
+    if (!ehs_ctrl_f32_all_positive(p->c, 3) || !ehs_ctrl_f32_all_positive(p->kb, 3)
+        || !ehs_ctrl_f32_all_positive(p->sigma, 2) || !ehs_ctrl_f32_all_positive(p->tau, 2)
+        || !ehs_ctrl_f32_all_positive(&p->Ts, 1) || !ehs_ctrl_f32_all_positive(&p->J, 1)
+        || !ehs_ctrl_f32_all_positive(&p->Dm, 1) || !ehs_ctrl_f32_all_positive(&p->beta_e, 1)
+        || !ehs_ctrl_f32_all_positive(&p->Vt, 1) || !ehs_ctrl_f32_all_positive(&p->kt, 1)
+        || !ehs_ctrl_f32_all_positive(&p->Ps, 1)
+        || !(isfinite(p->u_max) && (p->u_max >= 0.0e+00f))
+        || !ehs_ctrl_f32_all_finite(p->W1_0, EHS_CTRL_F32_N1)
+        || !ehs_ctrl_f32_all_finite(p->W2_0, EHS_CTRL_F32_N2)) {
         return EHS_CTRL_F32_ERR_PARAM;
     }
     c->p = *p;
@@ -387,10 +458,12 @@ int ehs_ctrl_f32_init(ehs_ctrl_f32_t *c, const ehs_ctrl_f32_params_t *p)
     k[7] = 1.0e+00f / p->sigma[1];
     k[8] = p->tau[0];
     k[9] = p->tau[1];
-    k[10] = 4.0e+00f * p->Dm * p->beta_e * p->kt / (p->J * p->Vt);
+    k[10] = (4.0e+00f * p->Dm * p->beta_e * p->kt) / (p->J * p->Vt);
     k[11] = p->Ps;
     k[12] = p->J / p->Dm;
-    if (!all_positive(k, EHS_CTRL_F32_NK)) return EHS_CTRL_F32_ERR_PARAM;  /* e.g. kb^2 overflowed */
+    if (!ehs_ctrl_f32_all_positive(k, EHS_CTRL_F32_NK)) {
+        return EHS_CTRL_F32_ERR_PARAM;  /* e.g. kb^2 overflowed */
+    }
     c->ready = READY_MARK;
     ehs_ctrl_f32_reset(c);
     return EHS_CTRL_F32_OK;
@@ -399,40 +472,51 @@ int ehs_ctrl_f32_init(ehs_ctrl_f32_t *c, const ehs_ctrl_f32_params_t *p)
 void ehs_ctrl_f32_reset(ehs_ctrl_f32_t *c)
 {
     int i;
-    if (!c || c->ready != READY_MARK) return;
-    for (i = 0; i < EHS_CTRL_F32_N1; ++i) c->W1[i] = c->p.W1_0[i];
-    for (i = 0; i < EHS_CTRL_F32_N2; ++i) c->W2[i] = c->p.W2_0[i];
-}
-
-static void zero(ehs_ctrl_f32_real *v, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) v[i] = 0.0e+00f;
+    if ((c == NULL) || (c->ready != READY_MARK)) {
+        return;
+    }
+    for (i = 0; i < EHS_CTRL_F32_N1; ++i) {
+        c->W1[i] = c->p.W1_0[i];
+    }
+    for (i = 0; i < EHS_CTRL_F32_N2; ++i) {
+        c->W2[i] = c->p.W2_0[i];
+    }
 }
 
 int ehs_ctrl_f32_law(const ehs_ctrl_f32_t *c, const ehs_ctrl_f32_input_t *in, const ehs_ctrl_f32_real *W1,
                  const ehs_ctrl_f32_real *W2, ehs_ctrl_f32_output_t *out, ehs_ctrl_f32_real *dW1,
                  ehs_ctrl_f32_real *dW2)
 {
-    ehs_ctrl_f32_real u, z[3];
-    int i, status = EHS_CTRL_F32_OK;
-    if (!out) return EHS_CTRL_F32_ERR_PARAM;
-    out->u = 0.0e+00f;  /* the safe value, until a valid u replaces it */
-    for (i = 0; i < 3; ++i) out->z[i] = 0.0e+00f;
-    if (!c || !in || !W1 || !W2 || !dW1 || !dW2 || c->ready != READY_MARK) {
+    ehs_ctrl_f32_real u;
+    ehs_ctrl_f32_real z[3];
+    int i;
+    int status;
+    if (out == NULL) {
         return EHS_CTRL_F32_ERR_PARAM;
     }
-    zero(dW1, EHS_CTRL_F32_N1);
-    zero(dW2, EHS_CTRL_F32_N2);
-    if (!all_finite(in->x, 3) || !all_finite(in->yd, 4) || !all_finite(W1, EHS_CTRL_F32_N1)
-        || !all_finite(W2, EHS_CTRL_F32_N2)) {
+    out->u = 0.0e+00f;  /* the safe value, until a valid u replaces it */
+    for (i = 0; i < 3; ++i) {
+        out->z[i] = 0.0e+00f;
+    }
+    if ((c == NULL) || (in == NULL) || (W1 == NULL) || (W2 == NULL) || (dW1 == NULL)
+        || (dW2 == NULL) || (c->ready != READY_MARK)) {
+        return EHS_CTRL_F32_ERR_PARAM;
+    }
+    ehs_ctrl_f32_zero(dW1, EHS_CTRL_F32_N1);
+    ehs_ctrl_f32_zero(dW2, EHS_CTRL_F32_N2);
+    if (!ehs_ctrl_f32_all_finite(in->x, 3) || !ehs_ctrl_f32_all_finite(in->yd, 4)
+        || !ehs_ctrl_f32_all_finite(W1, EHS_CTRL_F32_N1) || !ehs_ctrl_f32_all_finite(W2, EHS_CTRL_F32_N2)) {
         return EHS_CTRL_F32_ERR_NONFINITE;
     }
-    if (!(fabsf(in->x[2]) * c->k[12] < c->k[11])) return EHS_CTRL_F32_ERR_PRESSURE;
+    if (!((fabsf(in->x[2]) * c->k[12]) < c->k[11])) {
+        return EHS_CTRL_F32_ERR_PRESSURE;
+    }
 
     ehs_ctrl_f32_kernel_law(in->x, in->yd, W1, W2, c->k, &u, z, dW1, dW2);
 
-    for (i = 0; i < 3; ++i) out->z[i] = isfinite(z[i]) ? z[i] : 0.0e+00f;
+    for (i = 0; i < 3; ++i) {
+        out->z[i] = isfinite(z[i]) ? z[i] : 0.0e+00f;
+    }
     status = EHS_CTRL_F32_OK;
     for (i = 0; i < 3; ++i) {
         if (!isnan(z[i]) && !(fabsf(z[i]) < c->p.kb[i])) {
@@ -440,18 +524,17 @@ int ehs_ctrl_f32_law(const ehs_ctrl_f32_t *c, const ehs_ctrl_f32_input_t *in, co
             break;
         }
     }
-    if (status == EHS_CTRL_F32_OK && (!all_finite(z, 3) || !isfinite(u)
-                                  || !all_finite(dW1, EHS_CTRL_F32_N1)
-                                  || !all_finite(dW2, EHS_CTRL_F32_N2))) {
+    if ((status == EHS_CTRL_F32_OK) && (!ehs_ctrl_f32_all_finite(z, 3) || !isfinite(u)
+        || !ehs_ctrl_f32_all_finite(dW1, EHS_CTRL_F32_N1) || !ehs_ctrl_f32_all_finite(dW2, EHS_CTRL_F32_N2))) {
         status = EHS_CTRL_F32_ERR_NUMERIC;
     }
     if (status != EHS_CTRL_F32_OK) {
-        zero(dW1, EHS_CTRL_F32_N1);
-        zero(dW2, EHS_CTRL_F32_N2);
+        ehs_ctrl_f32_zero(dW1, EHS_CTRL_F32_N1);
+        ehs_ctrl_f32_zero(dW2, EHS_CTRL_F32_N2);
         return status;
     }
-    if (c->p.u_max > 0.0e+00f && fabsf(u) > c->p.u_max) {
-        u = u > 0.0e+00f ? c->p.u_max : -c->p.u_max;
+    if ((c->p.u_max > 0.0e+00f) && (fabsf(u) > c->p.u_max)) {
+        u = (u > 0.0e+00f) ? c->p.u_max : -c->p.u_max;
         status = EHS_CTRL_F32_SATURATED;
     }
     out->u = u;
@@ -460,17 +543,34 @@ int ehs_ctrl_f32_law(const ehs_ctrl_f32_t *c, const ehs_ctrl_f32_input_t *in, co
 
 int ehs_ctrl_f32_step(ehs_ctrl_f32_t *c, const ehs_ctrl_f32_input_t *in, ehs_ctrl_f32_output_t *out)
 {
-    ehs_ctrl_f32_real dW1[EHS_CTRL_F32_N1], dW2[EHS_CTRL_F32_N2], W1[EHS_CTRL_F32_N1], W2[EHS_CTRL_F32_N2];
-    int i, status;
-    status = ehs_ctrl_f32_law(c, in, c ? c->W1 : 0, c ? c->W2 : 0, out, dW1, dW2);
-    if (status < 0) return status;
-    for (i = 0; i < EHS_CTRL_F32_N1; ++i) W1[i] = c->W1[i] + c->p.Ts * dW1[i];
-    for (i = 0; i < EHS_CTRL_F32_N2; ++i) W2[i] = c->W2[i] + c->p.Ts * dW2[i];
-    if (!all_finite(W1, EHS_CTRL_F32_N1) || !all_finite(W2, EHS_CTRL_F32_N2)) {
+    ehs_ctrl_f32_real dW1[EHS_CTRL_F32_N1];
+    ehs_ctrl_f32_real dW2[EHS_CTRL_F32_N2];
+    ehs_ctrl_f32_real W1[EHS_CTRL_F32_N1];
+    ehs_ctrl_f32_real W2[EHS_CTRL_F32_N2];
+    int i;
+    int status;
+    if (c == NULL) {
+        return ehs_ctrl_f32_law(NULL, in, NULL, NULL, out, dW1, dW2);  /* sets out, says ERR_PARAM */
+    }
+    status = ehs_ctrl_f32_law(c, in, c->W1, c->W2, out, dW1, dW2);
+    if (status < 0) {
+        return status;
+    }
+    for (i = 0; i < EHS_CTRL_F32_N1; ++i) {
+        W1[i] = c->W1[i] + (c->p.Ts * dW1[i]);
+    }
+    for (i = 0; i < EHS_CTRL_F32_N2; ++i) {
+        W2[i] = c->W2[i] + (c->p.Ts * dW2[i]);
+    }
+    if (!ehs_ctrl_f32_all_finite(W1, EHS_CTRL_F32_N1) || !ehs_ctrl_f32_all_finite(W2, EHS_CTRL_F32_N2)) {
         out->u = 0.0e+00f;
         return EHS_CTRL_F32_ERR_NUMERIC;
     }
-    for (i = 0; i < EHS_CTRL_F32_N1; ++i) c->W1[i] = W1[i];
-    for (i = 0; i < EHS_CTRL_F32_N2; ++i) c->W2[i] = W2[i];
+    for (i = 0; i < EHS_CTRL_F32_N1; ++i) {
+        c->W1[i] = W1[i];
+    }
+    for (i = 0; i < EHS_CTRL_F32_N2; ++i) {
+        c->W2[i] = W2[i];
+    }
     return status;
 }

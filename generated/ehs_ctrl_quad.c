@@ -5,6 +5,7 @@
 #include "ehs_ctrl_quad.h"
 
 #include <math.h>
+#include <stddef.h>
 
 /* The fault checks rely on isfinite/isnan; -ffast-math (-ffinite-math-only, -Ofast) lets the
  * compiler assume every value is finite and delete them. */
@@ -17,7 +18,42 @@
 /* ---- kernel: (x, yd, W1, W2, k) -> (u unsaturated, z, dW1/dt, dW2/dt), printed by codegen ---- */
 static void ehs_ctrl_quad_kernel_law(const ehs_ctrl_quad_real *x, const ehs_ctrl_quad_real *yd, const ehs_ctrl_quad_real *W1, const ehs_ctrl_quad_real *W2, const ehs_ctrl_quad_real *k, ehs_ctrl_quad_real *u, ehs_ctrl_quad_real *z, ehs_ctrl_quad_real *dW1, ehs_ctrl_quad_real *dW2)
 {
-  ehs_ctrl_quad_real w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
+  ehs_ctrl_quad_real w0;
+  ehs_ctrl_quad_real w1;
+  ehs_ctrl_quad_real w2;
+  ehs_ctrl_quad_real w3;
+  ehs_ctrl_quad_real w4;
+  ehs_ctrl_quad_real w5;
+  ehs_ctrl_quad_real w6;
+  ehs_ctrl_quad_real w7;
+  ehs_ctrl_quad_real w8;
+  ehs_ctrl_quad_real w9;
+  ehs_ctrl_quad_real w10;
+  ehs_ctrl_quad_real w11;
+  ehs_ctrl_quad_real w12;
+  ehs_ctrl_quad_real w13;
+  ehs_ctrl_quad_real w14;
+  ehs_ctrl_quad_real w15;
+  ehs_ctrl_quad_real w16;
+  ehs_ctrl_quad_real w17;
+  ehs_ctrl_quad_real w18;
+  ehs_ctrl_quad_real w19;
+  ehs_ctrl_quad_real w20;
+  ehs_ctrl_quad_real w21;
+  ehs_ctrl_quad_real w22;
+  ehs_ctrl_quad_real w23;
+  ehs_ctrl_quad_real w24;
+  ehs_ctrl_quad_real w25;
+  ehs_ctrl_quad_real w26;
+  ehs_ctrl_quad_real w27;
+  ehs_ctrl_quad_real w28;
+  ehs_ctrl_quad_real w29;
+  ehs_ctrl_quad_real w30;
+  ehs_ctrl_quad_real w31;
+  ehs_ctrl_quad_real w32;
+  ehs_ctrl_quad_real w33;
+  ehs_ctrl_quad_real w34;
+  ehs_ctrl_quad_real w35;
   w0 = (-1.0);
   w1 = k[1];
   w2 = k[0];
@@ -228,9 +264,9 @@ static void ehs_ctrl_quad_kernel_law(const ehs_ctrl_quad_real *x, const ehs_ctrl
   w25 = k[10];
   w12 = k[11];
   w21 = 0.0;
-  w21 = (ehs_ctrl_quad_real)(w21 <= w4);
+  w21 = (w21 <= w4) ? 1.0 : 0.0;
   w7 = (w21 != 0.0) ? w7 : 0.0;
-  w21 = (ehs_ctrl_quad_real)(!w21);
+  w21 = (w21 == 0.0) ? 1.0 : 0.0;
   w21 = (w21 != 0.0) ? w0 : 0.0;
   w7 = w7 + w21;
   w21 = k[12];
@@ -278,24 +314,40 @@ static void ehs_ctrl_quad_kernel_law(const ehs_ctrl_quad_real *x, const ehs_ctrl
   dW2[4] = w24;
 }
 
-/* ---- runtime ---- */
+/* ---- runtime ----
+ * Written for MISRA C:2012 where it costs nothing: braces on every body, explicit
+ * precedence, NULL for pointers, one declaration per line. Deviations, each explained in
+ * docs/firmware.md: early returns on invalid input (15.5), public functions that one program
+ * may not call (8.7). */
 
-static int all_finite(const ehs_ctrl_quad_real *v, int n)
+static int ehs_ctrl_quad_all_finite(const ehs_ctrl_quad_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) return 0;
+        if (!isfinite(v[i])) {
+            return 0;
+        }
     }
     return 1;
 }
 
-static int all_positive(const ehs_ctrl_quad_real *v, int n)
+static int ehs_ctrl_quad_all_positive(const ehs_ctrl_quad_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!(isfinite(v[i]) && v[i] > 0.0)) return 0;
+        if (!(isfinite(v[i]) && (v[i] > 0.0))) {
+            return 0;
+        }
     }
     return 1;
+}
+
+static void ehs_ctrl_quad_zero(ehs_ctrl_quad_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        v[i] = 0.0;
+    }
 }
 
 void ehs_ctrl_quad_params_default(ehs_ctrl_quad_params_t *p)
@@ -303,7 +355,9 @@ void ehs_ctrl_quad_params_default(ehs_ctrl_quad_params_t *p)
     int i;
     static const ehs_ctrl_quad_real W1_0[EHS_CTRL_QUAD_N1] = {1.0, 2.0, 3.0, 8.0, 2.0};
     static const ehs_ctrl_quad_real W2_0[EHS_CTRL_QUAD_N2] = {10.0, 8.0, 1.0, 7.0, 15.0};
-    if (!p) return;
+    if (p == NULL) {
+        return;
+    }
     p->c[0] = 226.0;
     p->c[1] = 215.0;
     p->c[2] = 256.0;
@@ -322,23 +376,34 @@ void ehs_ctrl_quad_params_default(ehs_ctrl_quad_params_t *p)
     p->Vt = 0.000116;
     p->kt = 1.1969e-08;
     p->Ps = 10000000.0;
-    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) p->W1_0[i] = W1_0[i];
-    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) p->W2_0[i] = W2_0[i];
+    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) {
+        p->W1_0[i] = W1_0[i];
+    }
+    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) {
+        p->W2_0[i] = W2_0[i];
+    }
 }
 
 int ehs_ctrl_quad_init(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_params_t *p)
 {
     ehs_ctrl_quad_real *k;
     int i;
-    if (!c) return EHS_CTRL_QUAD_ERR_PARAM;
+    if (c == NULL) {
+        return EHS_CTRL_QUAD_ERR_PARAM;
+    }
     c->ready = 0UL;
-    if (!p) return EHS_CTRL_QUAD_ERR_PARAM;
-    if (!all_positive(p->c, 3) || !all_positive(p->kb, 3) || !all_positive(p->sigma, 2)
-        || !all_positive(p->tau, 2) || !all_positive(&p->Ts, 1)
-        || !all_positive(&p->J, 1) || !all_positive(&p->Dm, 1) || !all_positive(&p->beta_e, 1)
-        || !all_positive(&p->Vt, 1) || !all_positive(&p->kt, 1) || !all_positive(&p->Ps, 1)
-        || !(isfinite(p->u_max) && p->u_max >= 0.0)
-        || !all_finite(p->W1_0, EHS_CTRL_QUAD_N1) || !all_finite(p->W2_0, EHS_CTRL_QUAD_N2)) {
+    if (p == NULL) {
+        return EHS_CTRL_QUAD_ERR_PARAM;
+    }
+    if (!ehs_ctrl_quad_all_positive(p->c, 3) || !ehs_ctrl_quad_all_positive(p->kb, 3)
+        || !ehs_ctrl_quad_all_positive(p->sigma, 2) || !ehs_ctrl_quad_all_positive(p->tau, 2)
+        || !ehs_ctrl_quad_all_positive(&p->Ts, 1) || !ehs_ctrl_quad_all_positive(&p->J, 1)
+        || !ehs_ctrl_quad_all_positive(&p->Dm, 1) || !ehs_ctrl_quad_all_positive(&p->beta_e, 1)
+        || !ehs_ctrl_quad_all_positive(&p->Vt, 1) || !ehs_ctrl_quad_all_positive(&p->kt, 1)
+        || !ehs_ctrl_quad_all_positive(&p->Ps, 1)
+        || !(isfinite(p->u_max) && (p->u_max >= 0.0))
+        || !ehs_ctrl_quad_all_finite(p->W1_0, EHS_CTRL_QUAD_N1)
+        || !ehs_ctrl_quad_all_finite(p->W2_0, EHS_CTRL_QUAD_N2)) {
         return EHS_CTRL_QUAD_ERR_PARAM;
     }
     c->p = *p;
@@ -352,10 +417,12 @@ int ehs_ctrl_quad_init(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_params_t *p)
     k[7] = 1.0 / p->sigma[1];
     k[8] = p->tau[0];
     k[9] = p->tau[1];
-    k[10] = 4.0 * p->Dm * p->beta_e * p->kt / (p->J * p->Vt);
+    k[10] = (4.0 * p->Dm * p->beta_e * p->kt) / (p->J * p->Vt);
     k[11] = p->Ps;
     k[12] = p->J / p->Dm;
-    if (!all_positive(k, EHS_CTRL_QUAD_NK)) return EHS_CTRL_QUAD_ERR_PARAM;  /* e.g. kb^2 overflowed */
+    if (!ehs_ctrl_quad_all_positive(k, EHS_CTRL_QUAD_NK)) {
+        return EHS_CTRL_QUAD_ERR_PARAM;  /* e.g. kb^2 overflowed */
+    }
     c->ready = READY_MARK;
     ehs_ctrl_quad_reset(c);
     return EHS_CTRL_QUAD_OK;
@@ -364,54 +431,64 @@ int ehs_ctrl_quad_init(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_params_t *p)
 void ehs_ctrl_quad_reset(ehs_ctrl_quad_t *c)
 {
     int i;
-    if (!c || c->ready != READY_MARK) return;
-    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) c->W1[i] = c->p.W1_0[i];
-    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) c->W2[i] = c->p.W2_0[i];
-}
-
-static void zero(ehs_ctrl_quad_real *v, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) v[i] = 0.0;
+    if ((c == NULL) || (c->ready != READY_MARK)) {
+        return;
+    }
+    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) {
+        c->W1[i] = c->p.W1_0[i];
+    }
+    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) {
+        c->W2[i] = c->p.W2_0[i];
+    }
 }
 
 int ehs_ctrl_quad_law(const ehs_ctrl_quad_t *c, const ehs_ctrl_quad_input_t *in, const ehs_ctrl_quad_real *W1,
                  const ehs_ctrl_quad_real *W2, ehs_ctrl_quad_output_t *out, ehs_ctrl_quad_real *dW1,
                  ehs_ctrl_quad_real *dW2)
 {
-    ehs_ctrl_quad_real u, z[3];
-    int i, status = EHS_CTRL_QUAD_OK;
-    if (!out) return EHS_CTRL_QUAD_ERR_PARAM;
-    out->u = 0.0;  /* the safe value, until a valid u replaces it */
-    for (i = 0; i < 3; ++i) out->z[i] = 0.0;
-    if (!c || !in || !W1 || !W2 || !dW1 || !dW2 || c->ready != READY_MARK) {
+    ehs_ctrl_quad_real u;
+    ehs_ctrl_quad_real z[3];
+    int i;
+    int status;
+    if (out == NULL) {
         return EHS_CTRL_QUAD_ERR_PARAM;
     }
-    zero(dW1, EHS_CTRL_QUAD_N1);
-    zero(dW2, EHS_CTRL_QUAD_N2);
-    if (!all_finite(in->x, 3) || !all_finite(in->yd, 4) || !all_finite(W1, EHS_CTRL_QUAD_N1)
-        || !all_finite(W2, EHS_CTRL_QUAD_N2)) {
+    out->u = 0.0;  /* the safe value, until a valid u replaces it */
+    for (i = 0; i < 3; ++i) {
+        out->z[i] = 0.0;
+    }
+    if ((c == NULL) || (in == NULL) || (W1 == NULL) || (W2 == NULL) || (dW1 == NULL)
+        || (dW2 == NULL) || (c->ready != READY_MARK)) {
+        return EHS_CTRL_QUAD_ERR_PARAM;
+    }
+    ehs_ctrl_quad_zero(dW1, EHS_CTRL_QUAD_N1);
+    ehs_ctrl_quad_zero(dW2, EHS_CTRL_QUAD_N2);
+    if (!ehs_ctrl_quad_all_finite(in->x, 3) || !ehs_ctrl_quad_all_finite(in->yd, 4)
+        || !ehs_ctrl_quad_all_finite(W1, EHS_CTRL_QUAD_N1) || !ehs_ctrl_quad_all_finite(W2, EHS_CTRL_QUAD_N2)) {
         return EHS_CTRL_QUAD_ERR_NONFINITE;
     }
-    if (!(fabs(in->x[2]) * c->k[12] < c->k[11])) return EHS_CTRL_QUAD_ERR_PRESSURE;
+    if (!((fabs(in->x[2]) * c->k[12]) < c->k[11])) {
+        return EHS_CTRL_QUAD_ERR_PRESSURE;
+    }
 
     ehs_ctrl_quad_kernel_law(in->x, in->yd, W1, W2, c->k, &u, z, dW1, dW2);
 
-    for (i = 0; i < 3; ++i) out->z[i] = isfinite(z[i]) ? z[i] : 0.0;
+    for (i = 0; i < 3; ++i) {
+        out->z[i] = isfinite(z[i]) ? z[i] : 0.0;
+    }
     status = EHS_CTRL_QUAD_OK;
     /* quadratic Lyapunov functions: no barrier set to leave */
-    if (status == EHS_CTRL_QUAD_OK && (!all_finite(z, 3) || !isfinite(u)
-                                  || !all_finite(dW1, EHS_CTRL_QUAD_N1)
-                                  || !all_finite(dW2, EHS_CTRL_QUAD_N2))) {
+    if ((!ehs_ctrl_quad_all_finite(z, 3) || !isfinite(u)
+        || !ehs_ctrl_quad_all_finite(dW1, EHS_CTRL_QUAD_N1) || !ehs_ctrl_quad_all_finite(dW2, EHS_CTRL_QUAD_N2))) {
         status = EHS_CTRL_QUAD_ERR_NUMERIC;
     }
     if (status != EHS_CTRL_QUAD_OK) {
-        zero(dW1, EHS_CTRL_QUAD_N1);
-        zero(dW2, EHS_CTRL_QUAD_N2);
+        ehs_ctrl_quad_zero(dW1, EHS_CTRL_QUAD_N1);
+        ehs_ctrl_quad_zero(dW2, EHS_CTRL_QUAD_N2);
         return status;
     }
-    if (c->p.u_max > 0.0 && fabs(u) > c->p.u_max) {
-        u = u > 0.0 ? c->p.u_max : -c->p.u_max;
+    if ((c->p.u_max > 0.0) && (fabs(u) > c->p.u_max)) {
+        u = (u > 0.0) ? c->p.u_max : -c->p.u_max;
         status = EHS_CTRL_QUAD_SATURATED;
     }
     out->u = u;
@@ -420,17 +497,34 @@ int ehs_ctrl_quad_law(const ehs_ctrl_quad_t *c, const ehs_ctrl_quad_input_t *in,
 
 int ehs_ctrl_quad_step(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_input_t *in, ehs_ctrl_quad_output_t *out)
 {
-    ehs_ctrl_quad_real dW1[EHS_CTRL_QUAD_N1], dW2[EHS_CTRL_QUAD_N2], W1[EHS_CTRL_QUAD_N1], W2[EHS_CTRL_QUAD_N2];
-    int i, status;
-    status = ehs_ctrl_quad_law(c, in, c ? c->W1 : 0, c ? c->W2 : 0, out, dW1, dW2);
-    if (status < 0) return status;
-    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) W1[i] = c->W1[i] + c->p.Ts * dW1[i];
-    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) W2[i] = c->W2[i] + c->p.Ts * dW2[i];
-    if (!all_finite(W1, EHS_CTRL_QUAD_N1) || !all_finite(W2, EHS_CTRL_QUAD_N2)) {
+    ehs_ctrl_quad_real dW1[EHS_CTRL_QUAD_N1];
+    ehs_ctrl_quad_real dW2[EHS_CTRL_QUAD_N2];
+    ehs_ctrl_quad_real W1[EHS_CTRL_QUAD_N1];
+    ehs_ctrl_quad_real W2[EHS_CTRL_QUAD_N2];
+    int i;
+    int status;
+    if (c == NULL) {
+        return ehs_ctrl_quad_law(NULL, in, NULL, NULL, out, dW1, dW2);  /* sets out, says ERR_PARAM */
+    }
+    status = ehs_ctrl_quad_law(c, in, c->W1, c->W2, out, dW1, dW2);
+    if (status < 0) {
+        return status;
+    }
+    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) {
+        W1[i] = c->W1[i] + (c->p.Ts * dW1[i]);
+    }
+    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) {
+        W2[i] = c->W2[i] + (c->p.Ts * dW2[i]);
+    }
+    if (!ehs_ctrl_quad_all_finite(W1, EHS_CTRL_QUAD_N1) || !ehs_ctrl_quad_all_finite(W2, EHS_CTRL_QUAD_N2)) {
         out->u = 0.0;
         return EHS_CTRL_QUAD_ERR_NUMERIC;
     }
-    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) c->W1[i] = W1[i];
-    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) c->W2[i] = W2[i];
+    for (i = 0; i < EHS_CTRL_QUAD_N1; ++i) {
+        c->W1[i] = W1[i];
+    }
+    for (i = 0; i < EHS_CTRL_QUAD_N2; ++i) {
+        c->W2[i] = W2[i];
+    }
     return status;
 }

@@ -7,7 +7,15 @@
 
 static void ehs_plant_kernel_rhs(const double *x, const double *u, const double *t, const double *p, double *xdot)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
   w0 = x[1];
   xdot[0] = w0;
   w1 = x[2];
@@ -72,9 +80,9 @@ static void ehs_plant_kernel_rhs(const double *x, const double *u, const double 
   w7 = u[0];
   w0 = w0 * w7;
   w1 = 0.0;
-  w1 = (double)(w1 <= w7);
+  w1 = (w1 <= w7) ? 1.0 : 0.0;
   w2 = (w1 != 0.0) ? w2 : 0.0;
-  w1 = (double)(!w1);
+  w1 = (w1 == 0.0) ? 1.0 : 0.0;
   w7 = (-1.0);
   w1 = (w1 != 0.0) ? w7 : 0.0;
   w2 = w2 + w1;
@@ -92,7 +100,11 @@ static void ehs_plant_kernel_rhs(const double *x, const double *u, const double 
 
 static void ehs_plant_kernel_reference(const double *t, double *yd)
 {
-  double w0, w1, w2, w3, w4;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
   w0 = 0.13962634015954636;
   w1 = 3.28;
   w2 = t[0];
@@ -158,7 +170,9 @@ void ehs_plant_params_default(double pp[EHS_PLANT_NP])
         0.0,  /* flow_omega */
     };
     int i;
-    for (i = 0; i < EHS_PLANT_NP; ++i) pp[i] = defaults[i];
+    for (i = 0; i < EHS_PLANT_NP; ++i) {
+        pp[i] = defaults[i];
+    }
 }
 
 void ehs_plant_rhs(const double x[3], double u, double t, const double pp[EHS_PLANT_NP],

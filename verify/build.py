@@ -65,7 +65,7 @@ def declarations(generated: Path) -> str:
 
 def _fingerprint(generated: Path, cdef: str) -> str:
     h = hashlib.sha256()
-    for path in sorted([*(generated / n for n in (*HEADERS, *SOURCES)), *CSRC.glob("*")]):
+    for path in sorted([*(generated / n for n in (*HEADERS, *SOURCES)), *CSRC.glob("*.[ch]")]):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     h.update(cdef.encode())
     version = subprocess.run([compiler(), "--version"], capture_output=True, text=True).stdout

@@ -82,6 +82,10 @@ def constraints_held(cfg: Config, tr: simulate.Trajectory) -> tuple[bool, float]
     return margin > 0, margin
 
 
+# Sample times swept by the sample-rate analysis, ascending [s].
+TS_GRID = tuple(ts * 1e-4 for ts in (0.5, 1, 1.5, 2, 2.5, 3, 4, 5, 7.5, 10))
+
+
 def largest_ts(ffi, lib, cfg: Config, grid, refine: int = 6):
     """Sweep Ts over ``grid`` (ascending), then bisect between the last that held every
     constraint and the first that did not. Returns (Ts_max, [(Ts, held, margin), ...])."""
@@ -302,8 +306,7 @@ def build(
 
     # -- sample-time sweep -------------------------------------------------------------------
     stage("sample-time sweep")
-    grid = [ts * 1e-4 for ts in (0.5, 1, 1.5, 2, 2.5, 3, 4, 5, 7.5, 10)]
-    rep.ts_max, rep.sweep = largest_ts(ffi, lib, cfg, grid)
+    rep.ts_max, rep.sweep = largest_ts(ffi, lib, cfg, TS_GRID)
     sec = "Sample-time sweep (plant RK4 step 10 us; every constraint over the full run)"
     for ts, held, margin in rep.sweep:
         rep.add(

@@ -57,6 +57,24 @@ class Trajectory:
         return xmax / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(kb)
 
 
+def from_log(log: np.ndarray, r1: int, x_end, x_absmax, faults: int) -> Trajectory:
+    """A :class:`Trajectory` from the simulator's log rows (``ehs_sim.h``; r1 nodes in
+    network 1), wherever the loop ran: the host or a target."""
+    return Trajectory(
+        t=log[:, 0],
+        x=log[:, 1:4],
+        yd=log[:, 4:8],
+        u=log[:, 8],
+        z=log[:, 9:12],
+        status=log[:, 12].astype(int),
+        W1=log[:, 13 : 13 + r1],
+        W2=log[:, 13 + r1 :],
+        x_end=np.asarray(x_end, dtype=float),
+        x_absmax=np.asarray(x_absmax, dtype=float),
+        faults=faults,
+    )
+
+
 def closed_loop(
     ffi,
     lib,
@@ -113,16 +131,4 @@ def closed_loop(
         ffi.from_buffer("double[]", log),
         ffi.from_buffer("double[]", xmax),
     )
-    return Trajectory(
-        t=log[:, 0],
-        x=log[:, 1:4],
-        yd=log[:, 4:8],
-        u=log[:, 8],
-        z=log[:, 9:12],
-        status=log[:, 12].astype(int),
-        W1=log[:, 13 : 13 + r1],
-        W2=log[:, 13 + r1 :],
-        x_end=x,
-        x_absmax=xmax,
-        faults=int(faults),
-    )
+    return from_log(log, r1, x, xmax, int(faults))

@@ -66,3 +66,10 @@ INTEGRATOR_CROSS_CHECK = 1e-6
 # The paper check's re-derivation (verify/paper_check.py) evaluated from the graph's own
 # signals against the graph: the same double arithmetic in another order; measured <= 4e-15.
 VOCABULARY_VS_GRAPH = 1e-12
+
+# The double build on a Cortex-M (soft double from libgcc, newlib's libm) against the host's
+# double build on the same inputs, normwise over u and z. libgcc's soft double rounds exactly
+# as IEEE hardware does; newlib's exp differs from glibc's in the last bit, and the adaptive
+# weights carry such differences from step to step over the replay. Measured ~1e-15 or below
+# (`make firmware`); the bound allows three orders of magnitude.
+TARGET_DOUBLE_VS_HOST = 1e-12

@@ -12,6 +12,7 @@
 #define SIM_INPUT_T ehs_ctrl_input_t
 #define SIM_OUTPUT_T ehs_ctrl_output_t
 #define SIM_STEP ehs_ctrl_step
+#define SIM_REAL ehs_ctrl_real
 #define SIM_N1 EHS_CTRL_N1
 #define SIM_N2 EHS_CTRL_N2
 #include "ehs_sim_impl.h"
@@ -23,6 +24,7 @@
 #undef SIM_INPUT_T
 #undef SIM_OUTPUT_T
 #undef SIM_STEP
+#undef SIM_REAL
 #undef SIM_N1
 #undef SIM_N2
 
@@ -34,6 +36,7 @@
 #define SIM_INPUT_T ehs_ctrl_quad_input_t
 #define SIM_OUTPUT_T ehs_ctrl_quad_output_t
 #define SIM_STEP ehs_ctrl_quad_step
+#define SIM_REAL ehs_ctrl_quad_real
 #define SIM_N1 EHS_CTRL_QUAD_N1
 #define SIM_N2 EHS_CTRL_QUAD_N2
 #include "ehs_sim_impl.h"

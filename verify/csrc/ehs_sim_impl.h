@@ -1,5 +1,8 @@
-/* Body of one simulator, instantiated in ehs_sim.c once per controller build through the
- * SIM_* macros, so the log-barrier and the comparison controller share one loop. */
+/* Body of one simulator, instantiated once per controller build through the SIM_* macros, so
+ * the log-barrier and the comparison controller share one loop (ehs_sim.c), and the test
+ * firmware runs the same loop on the target with the double or the float controller
+ * (firmware/closed_loop.c). SIM_REAL is the controller's real type; the plant is double.
+ * SIM_FN_CONT (continuous control) is instantiated only where it is defined. */
 long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
             double *log, double *xmax)
 {
@@ -11,28 +14,31 @@ long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int sub
         double t = (double)(k0 + k) * Ts, *row = log + k * width;
         SIM_INPUT_T in;
         SIM_OUTPUT_T out;
+        double yd[4], u;
         int status;
-        ehs_reference(t, in.yd);
-        for (i = 0; i < 3; ++i) in.x[i] = x[i];
-        for (i = 0; i < SIM_N1; ++i) row[13 + i] = c->W1[i];
-        for (i = 0; i < SIM_N2; ++i) row[13 + SIM_N1 + i] = c->W2[i];
+        ehs_reference(t, yd);
+        for (i = 0; i < 3; ++i) in.x[i] = (SIM_REAL)x[i];
+        for (i = 0; i < 4; ++i) in.yd[i] = (SIM_REAL)yd[i];
+        for (i = 0; i < SIM_N1; ++i) row[13 + i] = (double)c->W1[i];
+        for (i = 0; i < SIM_N2; ++i) row[13 + SIM_N1 + i] = (double)c->W2[i];
         status = SIM_STEP(c, &in, &out);
         if (status < 0) ++faults;
+        u = (double)out.u;
         row[0] = t;
         for (i = 0; i < 3; ++i) row[1 + i] = x[i];
-        for (i = 0; i < 4; ++i) row[4 + i] = in.yd[i];
-        row[8] = out.u;
-        for (i = 0; i < 3; ++i) row[9 + i] = out.z[i];
+        for (i = 0; i < 4; ++i) row[4 + i] = yd[i];
+        row[8] = u;
+        for (i = 0; i < 3; ++i) row[9 + i] = (double)out.z[i];
         row[12] = status;
         for (s = 0; s < substeps; ++s) {  /* RK4, u held over the sample */
             double k1[3], k2[3], k3[3], k4[3], xs[3], ts = t + s * h;
-            ehs_plant_rhs(x, out.u, ts, pp, k1);
+            ehs_plant_rhs(x, u, ts, pp, k1);
             for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
-            ehs_plant_rhs(xs, out.u, ts + 0.5 * h, pp, k2);
+            ehs_plant_rhs(xs, u, ts + 0.5 * h, pp, k2);
             for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
-            ehs_plant_rhs(xs, out.u, ts + 0.5 * h, pp, k3);
+            ehs_plant_rhs(xs, u, ts + 0.5 * h, pp, k3);
             for (i = 0; i < 3; ++i) xs[i] = x[i] + h * k3[i];
-            ehs_plant_rhs(xs, out.u, ts + h, pp, k4);
+            ehs_plant_rhs(xs, u, ts + h, pp, k4);
             for (i = 0; i < 3; ++i) {
                 x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
                 if (!(fabs(x[i]) <= xmax[i])) xmax[i] = fabs(x[i]);  /* NaN propagates */
@@ -42,6 +48,7 @@ long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int sub
     return faults;
 }
 
+#ifdef SIM_FN_CONT
 /* d/dt of (x, W1, W2) with the law evaluated at this very state and time (continuous
  * control); a fault applies u = 0 and freezes the weights. Returns the law's status. */
 static int SIM_RATE(const SIM_CTRL_T *c, const double *pp, double t, const double *s,
@@ -101,3 +108,4 @@ long SIM_FN_CONT(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, in
     for (i = 0; i < SIM_N2; ++i) c->W2[i] = s[3 + SIM_N1 + i];
     return faults;
 }
+#endif /* SIM_FN_CONT */

@@ -1,0 +1,459 @@
+"""``python -m verify.firmware`` (``make firmware``): the generated controller on Cortex-M.
+
+For each core (Cortex-M4F, Cortex-M3) and build (double, float) it cross-compiles the
+controller with warnings as errors, links a replay image, checks the image (no double
+arithmetic in the M4F float image, no heap anywhere), runs it on QEMU's emulated board over
+a recorded closed-loop input sequence and compares what it puts out with the host's double
+build, measures the stack (static bound from GCC's call graph, high-water mark on the target)
+and the instructions per step (QEMU's trace on the target, callgrind on the host). A
+closed-loop image (plant and controller on the M4F) runs the scenario's first few hundred
+milliseconds. The static analysis of ``verify.static_analysis`` joins the report, which goes
+to ``docs/firmware.md``. Exit 1 if any check fails; 2 if a tool is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from codegen import config
+from codegen.plant import param_values
+from verify import build as host_build
+from verify import cross, native, qemu, report, simulate, static_analysis
+from verify.tolerances import F32_VS_DOUBLE, TARGET_DOUBLE_VS_HOST, normwise_error
+
+CLOCK_HZ = 168e6  # the STM32F4-class Cortex-M4F the report sizes the rate for
+COUNT_STEPS = (100, 200)  # traced replays; the difference is the cost of the steps between
+
+
+@dataclass
+class BuildResult:
+    """One controller build on one core."""
+
+    core: str
+    build: str
+    controller: dict[str, int]  # .text/.data/.bss of the controller object alone
+    library: dict[str, int]  # library routine -> bytes, pulled into the image by the controller
+    image: dict[str, int]  # the whole replay image
+    double_symbols: list[str]
+    heap_symbols: list[str]
+    stack_static: cross.StackBound
+    stack_measured: int  # bytes below the caller, deepest over every replayed step
+    replay_error: float  # normwise over u, z1..z3 against the host double build
+    status_mismatches: int
+    weights_error: float  # normwise, final weights
+    cost: qemu.StepCost | None = None
+    checks: list[tuple[str, bool]] = field(default_factory=list)
+
+
+@dataclass
+class LoopResult:
+    core: str
+    build: str
+    duration: float
+    ratios_x: np.ndarray
+    ratios_z: np.ndarray
+    faults: int
+    held: bool
+    margin: float
+    vs_host: np.ndarray  # max |x_target - x_host| / kc per state
+
+
+def _progress(msg: str, t0: float) -> None:
+    print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+
+def replay_bytes(rows: np.ndarray, dtype) -> bytes:
+    rows = np.ascontiguousarray(rows, dtype=dtype)
+    return np.uint32(len(rows)).tobytes() + rows.tobytes()
+
+
+def parse_replay(data: bytes, n: int, dtype, n1: int, n2: int):
+    """(rows (n, 5): u, z1..z3, status; W1; W2; stack bytes) from a replay.out."""
+    size = np.dtype(dtype).itemsize
+    rows = np.frombuffer(data, dtype, 5 * n).reshape(n, 5).astype(float)
+    w = np.frombuffer(data, dtype, n1 + n2, offset=5 * n * size).astype(float)
+    stack = int(np.frombuffer(data, np.uint32, 1, offset=(5 * n + n1 + n2) * size)[0])
+    return rows, w[:n1], w[n1:], stack
+
+
+def _library(tc: cross.Toolchain, image: Path, ours: list[Path]) -> dict[str, int]:
+    """What the libraries brought into the image: routines and data none of our objects
+    defines, as {names: bytes}; aliases of one address (``__aeabi_dadd`` = ``__adddf3``) are
+    one entry, their names joined by ``=``."""
+    mine = set()
+    for obj in ours:
+        mine |= set(tc.symbols(obj))
+    by_address: dict[int, list[str]] = {}
+    sizes: dict[int, int] = {}
+    for name, (address, size, _) in tc.symbols(image).items():
+        if size > 0 and name not in mine and name not in cross.HARNESS:
+            by_address.setdefault(address, []).append(name)
+            sizes[address] = size
+    return {" = ".join(sorted(names)): sizes[a] for a, names in by_address.items()}
+
+
+def _objects(tc, core, generated, work) -> dict[str, Path]:
+    d = work / core.name
+    objs = {
+        n: tc.compile(core, cross.FIRMWARE_SRC / f"{n}.c", d, generated)
+        for n in ("startup", "semihost")
+    }
+    objs["ehs_plant"] = tc.compile(core, generated / "ehs_plant.c", d, generated)
+    for build, (stem, _, defines) in cross.BUILDS.items():
+        bd = d / build
+        objs[f"ctrl/{build}"] = tc.compile(core, generated / f"{stem}.c", bd, generated)
+        objs[f"replay/{build}"] = tc.compile(
+            core, cross.FIRMWARE_SRC / "replay.c", bd, generated, defines
+        )
+        objs[f"loop/{build}"] = tc.compile(
+            core, cross.FIRMWARE_SRC / "closed_loop.c", bd, generated, defines
+        )
+    return objs
+
+
+def _step_cost(core, elf, symbols, rows, dtype, count_steps, work: Path) -> qemu.StepCost:
+    counts = []
+    for n in count_steps:
+        trace = work / f"trace-{n}.log"
+        qemu.run(core, elf, {"replay.in": replay_bytes(rows[:n], dtype)}, ("replay.out",), trace)
+        counts.append(qemu.executed(trace, symbols))
+        trace.unlink()
+    steps = count_steps[1] - count_steps[0]
+    mix = counts[1] - counts[0]
+    return qemu.StepCost(
+        instructions=sum(mix.values()) / steps,
+        cycles_estimate=qemu.m4_cycles(mix) / steps,
+        mix={k: v / steps for k, v in mix.items()},
+        steps=steps,
+    )
+
+
+def measure_builds(
+    cfg: config.Config,
+    generated: Path,
+    work: Path,
+    replay_seconds: float,
+    count_steps: tuple[int, int] = COUNT_STEPS,
+    t0: float | None = None,
+) -> list[BuildResult]:
+    """Every core and build: cross-compile, check the image, replay the host closed loop's
+    first ``replay_seconds`` on the emulator against the host's double build, count the
+    instructions between ``count_steps[0]`` and ``count_steps[1]`` replayed steps."""
+    t0 = time.perf_counter() if t0 is None else t0
+    tc = cross.Toolchain.find()
+    qemu.qemu()
+    ffi, lib = host_build.build(generated, work / "cffi")
+    n1, n2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
+    _progress(f"host closed loop {replay_seconds:g} s: the recorded input sequence", t0)
+    tr = simulate.closed_loop(ffi, lib, cfg, duration=replay_seconds)
+    rows = np.column_stack([tr.x, tr.yd])
+    reference = native.build_replay(generated, work / "host" / "replay-double", "double")
+    results: list[BuildResult] = []
+    for core in cross.CORES.values():
+        _progress(f"{core.name}: compiling and linking", t0)
+        objs = _objects(tc, core, generated, work)
+        libm = tc.libm_symbols(core)
+        for build, (_, prefix, _) in cross.BUILDS.items():
+            dtype = np.float32 if build == "float" else np.float64
+            sent = rows.astype(dtype)
+            ours = [
+                objs["startup"],
+                objs["semihost"],
+                objs[f"replay/{build}"],
+                objs[f"ctrl/{build}"],
+            ]
+            elf = tc.link(core, ours, work / core.name / build / "replay.elf")
+            symbols = tc.symbols(elf)
+            _progress(f"{core.name} {build}: replaying {len(rows)} samples on {core.machine}", t0)
+            out = qemu.run(core, elf, {"replay.in": replay_bytes(sent, dtype)}, ("replay.out",))
+            got, w1, w2, stack = parse_replay(out["replay.out"], len(rows), dtype, n1, n2)
+            # the host's double build on exactly the inputs the target received
+            ref_out = native.run_replay(reference, replay_bytes(sent.astype(float), float))
+            ref, rw1, rw2, _ = parse_replay(ref_out, len(rows), np.float64, n1, n2)
+            res = BuildResult(
+                core=core.name,
+                build=build,
+                controller=tc.sections(objs[f"ctrl/{build}"]),
+                library=_library(tc, elf, ours),
+                image=tc.sections(elf),
+                double_symbols=cross.double_arithmetic(symbols, libm),
+                heap_symbols=cross.heap_symbols(symbols),
+                stack_static=cross.stack_bound(
+                    [objs[f"ctrl/{build}"].with_suffix(".ci")], f"{prefix}step"
+                ),
+                stack_measured=stack,
+                replay_error=normwise_error(got[:, :4], ref[:, :4]),
+                status_mismatches=int(np.sum(got[:, 4] != ref[:, 4])),
+                weights_error=normwise_error(
+                    np.concatenate([w1, w2])[None], np.concatenate([rw1, rw2])[None]
+                ),
+            )
+            _progress(f"{core.name} {build}: counting instructions per step (QEMU trace)", t0)
+            res.cost = _step_cost(core, elf, symbols, sent, dtype, count_steps,
+                                  work / core.name / build)  # fmt: skip
+            bound = F32_VS_DOUBLE if build == "float" else TARGET_DOUBLE_VS_HOST
+            res.checks = [
+                (f"replay vs host double <= {bound:g}", res.replay_error <= bound),
+                ("same status at every sample", res.status_mismatches == 0),
+                ("no heap (malloc/free/_sbrk) in the image", not res.heap_symbols),
+                ("stack measured >= static bound of our own frames",
+                 res.stack_measured >= res.stack_static.bytes),
+            ]  # fmt: skip
+            if core.fpu and build == "float":
+                res.checks.append(("no double arithmetic in the image", not res.double_symbols))
+            results.append(res)
+    return results
+
+
+def measure_loops(
+    cfg: config.Config, generated: Path, work: Path, loop_seconds: float, t0: float | None = None
+) -> list[LoopResult]:
+    """The closed loop (plant and controller) on the emulated M4F, both builds, against the
+    host simulator."""
+    t0 = time.perf_counter() if t0 is None else t0
+    tc = cross.Toolchain.find()
+    ffi, lib = host_build.build(generated, work / "cffi")
+    n1, n2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
+    core = cross.CORES["cortex-m4f"]
+    objs = _objects(tc, core, generated, work)
+    host_tr = simulate.closed_loop(ffi, lib, cfg, duration=loop_seconds)
+    n = len(host_tr.t)
+    loop_in = (
+        np.asarray(param_values(cfg.plant), float).tobytes()
+        + np.asarray(cfg.initial.x, float).tobytes()
+        + np.array([n, cfg.simulation.substeps], np.uint32).tobytes()
+    )
+    width = 13 + n1 + n2
+    loops = []
+    for build in cross.BUILDS:
+        _progress(f"{core.name} {build}: closed loop {loop_seconds:g} s on {core.machine}", t0)
+        elf = tc.link(
+            core,
+            [objs["startup"], objs["semihost"], objs[f"loop/{build}"], objs[f"ctrl/{build}"],
+             objs["ehs_plant"]],
+            work / core.name / build / "closed_loop.elf",
+        )  # fmt: skip
+        data = qemu.run(core, elf, {"loop.in": loop_in}, ("loop.out",))["loop.out"]
+        log = np.frombuffer(data, float, n * width).reshape(n, width)
+        xmax = np.frombuffer(data, float, 3, offset=n * width * 8)
+        faults = int(np.frombuffer(data, np.int32, 1, offset=(n * width + 3) * 8)[0])
+        ttr = simulate.from_log(log, n1, log[-1, 1:4], xmax, faults)
+        held, margin = report.constraints_held(cfg, ttr)
+        rx, rz = ttr.ratios(cfg.kc, cfg.controller.kb)
+        loops.append(
+            LoopResult(core.name, build, loop_seconds, rx, rz, faults, held, margin,
+                       np.abs(ttr.x - host_tr.x).max(axis=0) / np.asarray(cfg.kc))
+        )  # fmt: skip
+    return loops
+
+
+def measure_host(cfg: config.Config, generated: Path, work: Path, steps: int = 2000):
+    """Instructions per step of each build on this host, by callgrind, over the first
+    ``steps`` samples of the closed loop."""
+    ffi, lib = host_build.build(generated, work / "cffi")
+    tr = simulate.closed_loop(ffi, lib, cfg, duration=steps * cfg.controller.Ts)
+    rows = np.column_stack([tr.x, tr.yd])
+    per_step = {}
+    for build, (_, prefix, _) in cross.BUILDS.items():
+        dtype = np.float32 if build == "float" else np.float64
+        exe = native.build_replay(generated, work / "host" / f"replay-{build}", build)
+        per_step[build] = native.callgrind_per_step(
+            exe, replay_bytes(rows.astype(dtype), dtype), len(rows), f"{prefix}step"
+        )
+    return per_step
+
+
+def _sizes(d: dict[str, int]) -> str:
+    return f"{d['text']} / {d['data']} / {d['bss']}"
+
+
+def markdown(cfg, tc, results, loops, callgrind, ts_max, analysis, replay_seconds) -> str:
+    m4f = next(r for r in results if r.core == "cortex-m4f" and r.build == "float")
+    required = 1.0 / ts_max
+    rate = CLOCK_HZ / m4f.cost.cycles_estimate
+    rate_cpi1 = CLOCK_HZ / m4f.cost.instructions
+    lines = [
+        "# The generated controller on Cortex-M",
+        "",
+        "Written by `make firmware` (`python -m verify.firmware`); every figure below is measured "
+        "by that command. Do not edit.",
+        "",
+        f"- Cross compiler: {tc.version()}; newlib-nano libc and libm; flags "
+        f"`{' '.join(cross.STRICT)}` plus the core's.",
+        f"- Emulator: QEMU `mps2-an386` (Cortex-M4 with FPU) and `mps2-an385` (Cortex-M3), "
+        "semihosting for I/O; host: "
+        f"{platform.machine()}, Python {platform.python_version()}.",
+        f"- Replayed sequence: the host closed loop's first {replay_seconds:g} s "
+        f"({int(round(replay_seconds / cfg.controller.Ts))} samples of x, y_d) through "
+        "`ehs_ctrl[_f32]_step` with the compiled defaults; compared with the host's double "
+        "build stepping the very same inputs.",
+        "",
+        "## Rate",
+        "",
+        f"The float build on a {CLOCK_HZ / 1e6:g} MHz Cortex-M4F: "
+        f"**{m4f.cost.instructions:.0f} instructions per step** (QEMU), "
+        f"an estimated **{m4f.cost.cycles_estimate:.0f} cycles** (Cortex-M4 TRM timings for "
+        f"that mix, below), so **{rate / 1e3:.1f} kHz** sustainable with the core doing nothing "
+        f"else ({rate_cpi1 / 1e3:.1f} kHz at one cycle per instruction). The sample-rate "
+        f"analysis (`make verify`: largest Ts keeping every constraint, "
+        f"{ts_max * 1e3:.4g} ms) requires **{required / 1e3:.2f} kHz**; the configured "
+        f"Ts = {cfg.controller.Ts * 1e3:g} ms runs at {1 / cfg.controller.Ts / 1e3:g} kHz, "
+        f"which takes {m4f.cost.cycles_estimate / (CLOCK_HZ * cfg.controller.Ts) * 100:.1f} % "
+        "of the core.",
+        "",
+        "The cycle figure is an estimate, not a measurement: QEMU counts instructions exactly "
+        "but does not model the pipeline. It assumes zero-wait-state memory (code in RAM, or "
+        "flash behind an accelerator that hits), every branch at 3 cycles, loads and stores at "
+        "2, VDIV/VSQRT at 14, fused multiply-adds at 3.",
+        "",
+        "## Per core and build",
+        "",
+        "| core | build | controller .text / .data / .bss [B] | library routines [B] | "
+        "stack static / measured [B] | instructions per step (QEMU) | cycles (estimate) | "
+        "replay vs host double | checks |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        ok = all(v for _, v in r.checks)
+        lines.append(
+            f"| {r.core} | {r.build} | {_sizes(r.controller)} | {sum(r.library.values())} | "
+            f"{r.stack_static.bytes} / {r.stack_measured} | {r.cost.instructions:.0f} | "
+            f"{r.cost.cycles_estimate:.0f} | {r.replay_error:.2g} | "
+            f"{'pass' if ok else 'FAIL'} |"
+        )
+    lines += [
+        "",
+        "- *controller*: `arm-none-eabi-size` of the controller's object alone (code and "
+        "constants in .text). *Library routines*: what linking it pulled from libm, libgcc and "
+        "libc (sizes from `nm`):",
+    ]
+    for r in results:
+        names = ", ".join(f"`{k}` {v}" for k, v in sorted(r.library.items()))
+        lines.append(f"  - {r.core} {r.build}: {names}")
+    lines += [
+        "- *stack static*: the deepest chain of our own frames from `_step` in GCC's "
+        "`-fcallgraph-info=su` graph (path: "
+        f"{' -> '.join(f'`{p}`' for p in m4f.stack_static.path)}; callees without figures: "
+        f"{', '.join(f'`{e}`' for e in m4f.stack_static.external)} for the M4F float build). "
+        "*Measured*: high-water mark of a painted stack on the emulator over every replayed "
+        "step, libm included; size the stack from this figure plus the interrupt frames.",
+        "- No heap: no `malloc`, `free`, `calloc`, `realloc` or `_sbrk` in any image; the linker "
+        "script provides no heap.",
+        f"- Float on the M4F: double-precision symbols in its image: "
+        f"{', '.join(m4f.double_symbols) or 'none'} (EABI `__aeabi_d*`, GNU `__*df*`, double "
+        "libm functions). The M4F double build uses soft double ("
+        + ", ".join(
+            f"`{s}`"
+            for s in next(
+                r for r in results if r.core == "cortex-m4f" and r.build == "double"
+            ).double_symbols[:6]
+        )
+        + ", ...): it runs, but it is the wrong build for this core.",
+        "",
+        "### Checks",
+        "",
+    ]
+    for r in results:
+        for name, ok in r.checks:
+            lines.append(f"- {r.core} {r.build}: {name}: {'pass' if ok else 'FAIL'}")
+        lines.append(
+            f"- {r.core} {r.build}: status mismatches {r.status_mismatches}, final weights "
+            f"normwise {r.weights_error:.2g}"
+        )
+    lines += [
+        "",
+        "## Closed loop on the target",
+        "",
+        "Plant (double, RK4, the true friction and leakage) and controller in one image on the "
+        "emulated M4F: the host simulator's own loop (`verify/csrc/ehs_sim_impl.h`).",
+        "",
+        "| build | duration [s] | max abs(x_i)/kc_i | max abs(z_i)/kb_i | faults | every bound | "
+        "max abs(x_target - x_host)/kc |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for lp in loops:
+        lines.append(
+            f"| {lp.build} | {lp.duration:g} | {', '.join(f'{v:.4f}' for v in lp.ratios_x)} | "
+            f"{', '.join(f'{v:.4f}' for v in lp.ratios_z)} | {lp.faults} | "
+            f"{'held' if lp.held else 'BROKEN'} (margin {lp.margin:.3f}) | "
+            f"{', '.join(f'{v:.2g}' for v in lp.vs_host)} |"
+        )
+    lines += [
+        "",
+        "## Instructions per step on the host",
+        "",
+        f"valgrind callgrind, inclusive cost of `_step` over 2000 replayed steps "
+        f"({platform.machine()}, the host compiler at `-O2`): "
+        + ", ".join(f"{b} {v:.0f}" for b, v in callgrind.items())
+        + ". x86-64 instructions, for comparison between builds and over time; not a target "
+        "figure.",
+        "",
+        "## Instruction mix on the M4F (float build, per step)",
+        "",
+        "| instruction | per step |",
+        "|---|---|",
+    ]
+    grouped: collections.Counter = collections.Counter()
+    for k, v in m4f.cost.mix.items():
+        grouped[k.split(".")[0].split("{")[0]] += v
+    for k, v in grouped.most_common(20):
+        lines.append(f"| `{k}` | {v:.1f} |")
+    lines += ["", static_analysis.markdown(analysis), ""]
+    return "\n".join(lines)
+
+
+def all_checks(results, loops, analysis) -> list[str]:
+    failed = [f"{r.core} {r.build}: {n}" for r in results for n, ok in r.checks if not ok]
+    failed += [f"closed loop {lp.build}: a bound broke" for lp in loops if not lp.held]
+    failed += [f"static analysis: {f}" for f in static_analysis.unexplained(analysis)]
+    return failed
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m verify.firmware", description=__doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
+    ap.add_argument("--generated", type=Path, default=Path("generated"))
+    ap.add_argument("--out", type=Path, default=Path("docs/firmware.md"))
+    ap.add_argument("--work", type=Path, default=Path("build/firmware"))
+    ap.add_argument("--replay-seconds", type=float, default=2.0)
+    ap.add_argument("--loop-seconds", type=float, default=0.3)
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    cfg = config.load(args.config)
+    generated, work = args.generated.resolve(), args.work.resolve()
+    try:
+        tc = cross.Toolchain.find()
+        results = measure_builds(cfg, generated, work, args.replay_seconds, t0=t0)
+        loops = measure_loops(cfg, generated, work, args.loop_seconds, t0=t0)
+        _progress("host: callgrind instructions per step", t0)
+        callgrind = measure_host(cfg, generated, work)
+        _progress("static analysis", t0)
+        analysis = static_analysis.run(generated)
+    except cross.ToolMissing as e:
+        print(f"make firmware: {e}", file=sys.stderr)
+        return 2
+    _progress("sample-rate analysis: largest Ts that keeps every constraint", t0)
+    ffi, lib = host_build.build(generated, work / "cffi")
+    ts_max, _ = report.largest_ts(ffi, lib, cfg, report.TS_GRID)
+    text = markdown(cfg, tc, results, loops, callgrind, ts_max, analysis, args.replay_seconds)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_suffix(".tmp")
+    tmp.write_text(text)
+    tmp.replace(args.out)
+    failed = all_checks(results, loops, analysis)
+    _progress(f"wrote {args.out}", t0)
+    for f in failed:
+        print(f"FAILED: {f}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,167 @@
+"""Static analysis of ``generated/``: cppcheck (with its MISRA C:2012 addon), clang-tidy
+(the clang static analyser, bugprone and CERT checks) and ``gcc -fanalyzer``.
+
+Every finding must be either fixed in the generator or explained: explanations are data in
+``verify/data/static_analysis.toml``, one per tool and rule, and a finding without one is a
+failure (:func:`unexplained`). The MISRA addon runs without the rule texts (they are not
+free to ship), so findings carry rule numbers only.
+"""
+
+from __future__ import annotations
+
+import collections
+import re
+import subprocess
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from verify.build import compiler
+from verify.cross import tool
+
+EXPLAINED = Path(__file__).with_name("data") / "static_analysis.toml"
+# The firmware files: the controller builds. The plant and the Lyapunov certificate are
+# generated for verification on the host, and are analysed too.
+SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c", "ehs_lyapunov.c")
+CLANG_TIDY_CHECKS = "-*,clang-analyzer-*,bugprone-*,cert-*"
+
+
+@dataclass(frozen=True)
+class Finding:
+    tool: str  # cppcheck, misra, clang-tidy, gcc-analyzer
+    rule: str
+    file: str
+    line: int
+    message: str
+
+
+@dataclass(frozen=True)
+class Analysis:
+    findings: tuple[Finding, ...]
+    versions: dict[str, str]
+    explained: dict[tuple[str, str], str]  # (tool, rule) -> why it stays
+
+
+def _version(cmd: list[str]) -> str:
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    return (out.stdout or out.stderr).splitlines()[0].strip()
+
+
+def _cppcheck(generated: Path, misra: bool) -> list[Finding]:
+    exe = tool("cppcheck", "cppcheck")
+    with tempfile.TemporaryDirectory(prefix="ehs-cppcheck-") as build_dir:
+        cmd = [
+            exe, "--std=c99", "--quiet", f"--cppcheck-build-dir={build_dir}",
+            "--template={file}\t{line}\t{id}\t{message}", "-I", str(generated),
+            *(["--addon=misra"] if misra else
+              ["--enable=warning,style,performance,portability", "--inconclusive"]),
+            *(str(generated / s) for s in SOURCES),
+        ]  # fmt: skip
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"cppcheck failed ({' '.join(cmd)}):\n{proc.stderr}")
+    found = []
+    for line in proc.stderr.splitlines():
+        parts = line.split("\t")
+        if len(parts) == 4:
+            found.append(
+                Finding("misra" if misra else "cppcheck", parts[2], Path(parts[0]).name,
+                        int(parts[1]), parts[3])
+            )  # fmt: skip
+    return found
+
+
+_DIAG = re.compile(r"^(.*?):(\d+):\d+: warning: (.*) \[([\w.,-]+)\]$")
+
+
+def _clang_tidy(generated: Path) -> list[Finding]:
+    exe = tool("clang-tidy", "clang-tidy")
+    sources = [str(generated / s) for s in SOURCES]
+    cmd = [exe, f"--checks={CLANG_TIDY_CHECKS}", "--quiet", *sources, "--", "-std=c99", "-I",
+           str(generated)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    found = []
+    for line in proc.stdout.splitlines():
+        m = _DIAG.match(line)
+        if m:
+            found.append(Finding("clang-tidy", m.group(4), Path(m.group(1)).name,
+                                 int(m.group(2)), m.group(3)))  # fmt: skip
+    if proc.returncode != 0 and not found:
+        raise RuntimeError(f"clang-tidy failed ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}")
+    return found
+
+
+def _gcc_analyzer(generated: Path) -> list[Finding]:
+    found = []
+    for src in SOURCES:
+        cmd = [compiler(), "-std=c99", "-O2", "-fanalyzer", "-Wall", "-Wextra", "-I",
+               str(generated), "-c", str(generated / src), "-o", "/dev/null"]  # fmt: skip
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        for line in proc.stderr.splitlines():
+            m = _DIAG.match(line)
+            if m:
+                found.append(Finding("gcc-analyzer", m.group(4), Path(m.group(1)).name,
+                                     int(m.group(2)), m.group(3)))  # fmt: skip
+        if proc.returncode != 0:
+            raise RuntimeError(f"gcc -fanalyzer failed on {src}:\n{proc.stderr}")
+    return found
+
+
+def load_explained(path: Path = EXPLAINED) -> dict[tuple[str, str], str]:
+    data = tomllib.loads(path.read_text())
+    return {(e["tool"], e["rule"]): e["why"] for e in data.get("explained", [])}
+
+
+def run(generated: Path) -> Analysis:
+    """Run every analyser over the generated C; raises ToolMissing if one is not installed."""
+    generated = Path(generated)
+    findings = [
+        *_cppcheck(generated, misra=False),
+        *_cppcheck(generated, misra=True),
+        *_clang_tidy(generated),
+        *_gcc_analyzer(generated),
+    ]
+    versions = {
+        "cppcheck": _version([tool("cppcheck", "cppcheck"), "--version"]),
+        "clang-tidy": next(
+            (ln.strip() for ln in
+             subprocess.run([tool("clang-tidy", "clang-tidy"), "--version"], capture_output=True,
+                            text=True).stdout.splitlines() if "version" in ln), "?"),
+        "gcc": _version([compiler(), "--version"]),
+    }  # fmt: skip
+    return Analysis(tuple(findings), versions, load_explained())
+
+
+def unexplained(analysis: Analysis) -> list[str]:
+    return sorted(
+        {f"{f.tool} {f.rule} ({f.file}:{f.line}: {f.message})"
+         for f in analysis.findings if (f.tool, f.rule) not in analysis.explained}
+    )  # fmt: skip
+
+
+def markdown(analysis: Analysis) -> str:
+    groups: dict[tuple[str, str], list[Finding]] = collections.defaultdict(list)
+    for f in analysis.findings:
+        groups[(f.tool, f.rule)].append(f)
+    lines = [
+        "## Static analysis of generated/",
+        "",
+        f"{analysis.versions['cppcheck']} (default checks with warning, style, performance, "
+        f"portability; and the MISRA C:2012 addon), {analysis.versions['clang-tidy']} "
+        f"(`{CLANG_TIDY_CHECKS}`), {analysis.versions['gcc']} `-fanalyzer`; over "
+        + ", ".join(f"`{s}`" for s in SOURCES)
+        + ". Every remaining finding is explained below (from "
+        "`verify/data/static_analysis.toml`); an unexplained one fails `make firmware`.",
+        "",
+    ]
+    for name in ("cppcheck", "misra", "clang-tidy", "gcc-analyzer"):
+        if not any(t == name for t, _ in groups):
+            lines.append(f"- **{name}**: no findings.")
+    lines += ["", "| tool | rule | count | where | why it stays |", "|---|---|---|---|---|"]
+    for (t, rule), fs in sorted(groups.items()):
+        files = collections.Counter(f.file for f in fs)
+        where = ", ".join(f"{k} ({v})" for k, v in sorted(files.items()))
+        why = analysis.explained.get((t, rule), "**UNEXPLAINED**")
+        lines.append(f"| {t} | `{rule}` | {len(fs)} | {where} | {why} |")
+    return "\n".join(lines)
