@@ -25,6 +25,16 @@ HEADERS = ("ehs_ctrl.h", "ehs_ctrl_f32.h", "ehs_ctrl_quad.h", "ehs_plant.h", "eh
 SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c", "ehs_lyapunov.c")
 OWN = ("ehs_sim", "ehs_lyap_batch")  # verify/csrc: the simulator and the certificate batch
 CFLAGS = ("-std=c99", "-O2")
+# EHS_SANITIZE=address,undefined builds the extension under those sanitizers (tests/
+# test_sanitizers.py runs the C-heavy tests so, with the runtime preloaded into Python).
+SANITIZE_ENV = "EHS_SANITIZE"
+
+
+def sanitize_flags() -> tuple[str, ...]:
+    kinds = os.environ.get(SANITIZE_ENV, "").strip()
+    if not kinds:
+        return ()
+    return (f"-fsanitize={kinds}", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
 
 
 class BuildError(RuntimeError):
@@ -69,7 +79,11 @@ def _fingerprint(generated: Path, cdef: str) -> str:
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     h.update(cdef.encode())
     version = subprocess.run([compiler(), "--version"], capture_output=True, text=True).stdout
-    h.update(repr((CFLAGS, cffi.__version__, sys.version, compiler(), version)).encode())
+    h.update(
+        repr(
+            (CFLAGS, sanitize_flags(), cffi.__version__, sys.version, compiler(), version)
+        ).encode()
+    )
     return h.hexdigest()[:16]
 
 
@@ -101,6 +115,7 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
                 [
                     compiler(),
                     *CFLAGS,
+                    *sanitize_flags(),
                     "-Wall",
                     "-I",
                     str(generated),
@@ -120,7 +135,8 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
             "".join(f'#include "{n}"\n' for n in (*HEADERS, *(f"{o}.h" for o in OWN))),
             sources=[str(s) for s in sources],
             include_dirs=[str(generated), str(CSRC)],
-            extra_compile_args=list(CFLAGS),
+            extra_compile_args=[*CFLAGS, *sanitize_flags()],
+            extra_link_args=list(sanitize_flags()),
             libraries=["m"],
         )
         try:

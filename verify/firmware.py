@@ -143,10 +143,11 @@ def measure_builds(
     replay_seconds: float,
     count_steps: tuple[int, int] = COUNT_STEPS,
     t0: float | None = None,
+    cores: tuple[str, ...] = tuple(cross.CORES),
 ) -> list[BuildResult]:
-    """Every core and build: cross-compile, check the image, replay the host closed loop's
-    first ``replay_seconds`` on the emulator against the host's double build, count the
-    instructions between ``count_steps[0]`` and ``count_steps[1]`` replayed steps."""
+    """Each of ``cores`` and every build: cross-compile, check the image, replay the host
+    closed loop's first ``replay_seconds`` on the emulator against the host's double build,
+    count the instructions between ``count_steps[0]`` and ``count_steps[1]`` replayed steps."""
     t0 = time.perf_counter() if t0 is None else t0
     tc = cross.Toolchain.find()
     qemu.qemu()
@@ -157,7 +158,7 @@ def measure_builds(
     rows = np.column_stack([tr.x, tr.yd])
     reference = native.build_replay(generated, work / "host" / "replay-double", "double")
     results: list[BuildResult] = []
-    for core in cross.CORES.values():
+    for core in (cross.CORES[c] for c in cores):
         _progress(f"{core.name}: compiling and linking", t0)
         objs = _objects(tc, core, generated, work)
         libm = tc.libm_symbols(core)
