@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
 
-.PHONY: help generate check-generated test verify firmware bench inspect lint clean
+.PHONY: help generate check-generated test verify firmware fuzz bench inspect lint clean
 
 help:
 	@echo "make generate         write generated/ from $(CONFIG)"
@@ -13,6 +13,7 @@ help:
 	@echo "make verify           build the C, check it against references, print the table"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
 	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU, write docs/firmware.md"
+	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each)"
 	@echo "make bench            print wall-time figures (no assertions)"
 	@echo "make inspect          print alpha2 and Xi (NAMES=... FORMAT=text|latex|c), write"
 	@echo "                      docs/derivation.md and docs/paper-check.md"
@@ -37,6 +38,10 @@ verify: $(STAMP)
 
 firmware: $(STAMP)
 	$(VPY) -m verify.firmware --config $(CONFIG)
+
+FUZZ_SECONDS ?= 60
+fuzz: $(STAMP)
+	$(VPY) -m verify.fuzz --seconds $(FUZZ_SECONDS)
 
 bench: $(STAMP)
 	$(VPY) -m verify.bench --config $(CONFIG)

@@ -1,0 +1,179 @@
+"""``python -m verify.fuzz`` (``make fuzz``): libFuzzer over the generated C runtime.
+
+The target (``verify/csrc/fuzz/fuzz_ctrl.c``) drives ``init`` and sequences of ``step`` of the
+double or the float build, under AddressSanitizer and UndefinedBehaviorSanitizer, and traps on
+any broken property (a non-finite u, weights touched on an error, a status outside the
+documented set, ...). Runs start from the committed corpus (``verify/data/fuzz/<build>/``),
+copied, so a run never changes the repository; ``--update-corpus`` merges what a run found
+back into it, minimised. Coverage of the generated source by the corpus is measured with
+clang's source-based coverage (llvm-profdata, llvm-cov).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from verify.cross import BUILDS, FIRMWARE_SRC, tool
+
+FUZZ_SRC = Path(__file__).with_name("csrc") / "fuzz" / "fuzz_ctrl.c"
+CORPUS = Path(__file__).with_name("data") / "fuzz"
+
+
+class FuzzFailure(RuntimeError):
+    """The fuzzer found an input that breaks a property; the message has its report."""
+
+
+def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -> Path:
+    """Compile the fuzz target for one build: sanitized, or instrumented for coverage."""
+    stem, _, defines = BUILDS[build_name]
+    clang = tool("clang", "clang and libclang-rt-14-dev")
+    flags = (
+        ["-O0", "-fsanitize=fuzzer", "-fprofile-instr-generate", "-fcoverage-mapping"]
+        if coverage
+        else ["-O1", "-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all"]
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [
+        clang, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", *flags, *defines,
+        "-I", str(generated), "-I", str(FIRMWARE_SRC), str(FUZZ_SRC),
+        str(generated / f"{stem}.c"), str(generated / "ehs_plant.c"), "-lm", "-o", str(out),
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"building the fuzz target failed ({' '.join(cmd)}):\n{proc.stderr}")
+    return out
+
+
+@dataclass(frozen=True)
+class FuzzRun:
+    build: str
+    seconds: float
+    executions: int
+    edges: int  # libFuzzer's "cov": instrumented edges reached (target, runtime and libm)
+    features: int  # libFuzzer's "ft"
+    corpus_in: int  # committed inputs the run started from
+    corpus_out: int  # inputs after the run
+
+
+_STAT = re.compile(r"stat::number_of_executed_units:\s*(\d+)")
+_COV = re.compile(r"cov: (\d+) ft: (\d+)")
+
+
+def run(
+    exe: Path, build_name: str, seconds: float, work: Path, corpus: Path | None = None
+) -> FuzzRun:
+    """Fuzz for ``seconds`` from a copy of the corpus; raises FuzzFailure on a finding."""
+    corpus = CORPUS / build_name if corpus is None else corpus
+    live = work / f"corpus-{build_name}"
+    if live.exists():
+        shutil.rmtree(live)
+    shutil.copytree(corpus, live) if corpus.is_dir() else live.mkdir(parents=True)
+    start = len(list(live.iterdir()))
+    cmd = [
+        str(exe), f"-max_total_time={max(1, round(seconds))}", "-print_final_stats=1",
+        f"-artifact_prefix={work}/", "-timeout=10", "-rss_limit_mb=1024", str(live),
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FuzzFailure(
+            f"{build_name}: libFuzzer exited {proc.returncode}:\n{proc.stderr[-4000:]}"
+        )
+    execs = _STAT.search(proc.stderr)
+    cov = _COV.findall(proc.stderr)
+    return FuzzRun(
+        build_name,
+        seconds,
+        int(execs.group(1)) if execs else 0,
+        int(cov[-1][0]) if cov else 0,
+        int(cov[-1][1]) if cov else 0,
+        start,
+        len(list(live.iterdir())),
+    )
+
+
+def replay(exe: Path, corpus: Path) -> subprocess.CompletedProcess:
+    """Run every input of a corpus once (no mutation)."""
+    return subprocess.run([str(exe), "-runs=0", str(corpus)], capture_output=True, text=True)
+
+
+def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict[str, float]:
+    """Line, branch and function coverage [%] of the build's generated source by ``corpus``."""
+    stem, _, _ = BUILDS[build_name]
+    exe = build(generated, work / f"fuzz-cov-{build_name}", build_name, coverage=True)
+    raw, data = work / f"{build_name}.profraw", work / f"{build_name}.profdata"
+    proc = subprocess.run(
+        [str(exe), "-runs=0", str(corpus)],
+        capture_output=True,
+        text=True,
+        env={"LLVM_PROFILE_FILE": str(raw), "PATH": "/usr/bin:/bin"},
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"coverage run failed:\n{proc.stderr[-2000:]}")
+    profdata = tool("llvm-profdata", "llvm")
+    subprocess.run([profdata, "merge", "-sparse", str(raw), "-o", str(data)], check=True)
+    out = subprocess.run(
+        [tool("llvm-cov", "llvm"), "export", "-summary-only", str(exe),
+         f"-instr-profile={data}", str(generated / f"{stem}.c")],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    files = json.loads(out)["data"][0]["files"]
+    (summary,) = [f["summary"] for f in files if f["filename"].endswith(f"{stem}.c")]
+    return {k: summary[k]["percent"] for k in ("lines", "branches", "functions")}
+
+
+def update_corpus(exe: Path, build_name: str, found: Path) -> int:
+    """Merge ``found`` into the committed corpus, keeping only inputs that add coverage."""
+    target = CORPUS / build_name
+    target.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as merged:
+        subprocess.run([str(exe), "-merge=1", merged, str(target), str(found)],
+                       capture_output=True, check=True)  # fmt: skip
+        for old in target.iterdir():
+            old.unlink()
+        for new in Path(merged).iterdir():
+            shutil.copy(new, target / new.name)
+    return len(list(target.iterdir()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m verify.fuzz", description=__doc__)
+    ap.add_argument("--generated", type=Path, default=Path("generated"))
+    ap.add_argument("--seconds", type=float, default=60.0, help="per build")
+    ap.add_argument("--work", type=Path, default=Path("build/fuzz"))
+    ap.add_argument("--update-corpus", action="store_true")
+    args = ap.parse_args(argv)
+    work = args.work.resolve()
+    work.mkdir(parents=True, exist_ok=True)
+    status = 0
+    for name in BUILDS:
+        exe = build(args.generated.resolve(), work / f"fuzz-{name}", name)
+        print(f"{name}: fuzzing {args.seconds:g} s from {CORPUS / name} ...", flush=True)
+        try:
+            r = run(exe, name, args.seconds, work)
+        except FuzzFailure as e:
+            print(f"FAILED: {e}", file=sys.stderr)
+            status = 1
+            continue
+        cov = coverage(args.generated.resolve(), name, work / f"corpus-{name}", work)
+        print(
+            f"{name}: {r.executions:,} executions, {r.edges} edges / {r.features} features, "
+            f"corpus {r.corpus_in} -> {r.corpus_out}; the corpus after the run covers "
+            f"{cov['lines']:.1f} % of lines, {cov['branches']:.1f} % of branches, "
+            f"{cov['functions']:.0f} % of functions of {BUILDS[name][0]}.c"
+        )
+        if args.update_corpus:
+            n = update_corpus(exe, name, work / f"corpus-{name}")
+            print(f"{name}: committed corpus now {n} inputs ({CORPUS / name})")
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
