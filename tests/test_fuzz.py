@@ -52,10 +52,5 @@ def test_the_corpus_catches_a_planted_defect(tools, tmp_path):
     proc = fuzz.replay(exe, fuzz.CORPUS / "double")
     assert proc.returncode != 0
     assert "deadly signal" in proc.stderr or "ERROR" in proc.stderr
-    assert (
-        proc.returncode != 0
-        and fuzz.replay(
-            fuzz.build(GENERATED, tmp_path / "ok", "double"), fuzz.CORPUS / "double"
-        ).returncode
-        == 0
-    )
+    intact = fuzz.build(GENERATED, tmp_path / "intact", "double")
+    assert fuzz.replay(intact, fuzz.CORPUS / "double").returncode == 0
