@@ -5,7 +5,7 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
 
-.PHONY: help generate check-generated test verify firmware fuzz bench inspect lint clean
+.PHONY: help generate check-generated test verify firmware fuzz campaign bench inspect lint clean
 
 help:
 	@echo "make generate         write generated/ from $(CONFIG)"
@@ -14,6 +14,7 @@ help:
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
 	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU, write docs/firmware.md"
 	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each)"
+	@echo "make campaign         Monte Carlo robustness (CAMPAIGN_RUNS=1000), writes docs/campaign.md"
 	@echo "make bench            print wall-time figures (no assertions)"
 	@echo "make inspect          print alpha2 and Xi (NAMES=... FORMAT=text|latex|c), write"
 	@echo "                      docs/derivation.md and docs/paper-check.md"
@@ -42,6 +43,10 @@ firmware: $(STAMP)
 FUZZ_SECONDS ?= 60
 fuzz: $(STAMP)
 	$(VPY) -m verify.fuzz --seconds $(FUZZ_SECONDS)
+
+CAMPAIGN_RUNS ?= 1000
+campaign: $(STAMP)
+	$(VPY) -m verify.campaign --config $(CONFIG) --runs $(CAMPAIGN_RUNS)
 
 bench: $(STAMP)
 	$(VPY) -m verify.bench --config $(CONFIG)

@@ -23,6 +23,11 @@ def main(argv: list[str] | None = None) -> int:
         p = sub.add_parser(name, help=text)
         p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
         p.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
+        p.add_argument(
+            "--prefix",
+            default=emit.DEFAULT_PREFIX,
+            help=f"symbol and file prefix of the controllers (default {emit.DEFAULT_PREFIX})",
+        )
     p = sub.add_parser("inspect", help="print named expressions of the derivation")
     p.add_argument("names", nargs="*", help="expressions to print (default: list them)")
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
@@ -35,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = config.load(args.config)
         if args.command == "inspect":
             return _inspect(cfg, args)
-        files = emit.render(cfg)
+        files = emit.render(cfg, prefix=args.prefix)
         if args.command == "generate":
             for path in emit.write(files, args.out):
                 print(f"wrote {path}")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -419,6 +420,13 @@ def _check(cfg: Config, errors: list[str]) -> None:
             f" must be <= kc1 = {cfg.kc[0]!r}"
             " (the proof of Theorem 1 takes kc1 = kb1 + A0)"
         )
+    # The barrier set must lie inside the state bounds; the C init refuses it otherwise.
+    for i in (1, 2):
+        if not ct.kb[i] <= cfg.kc[i]:
+            errors.append(
+                f"controller.kb[{i}] = {ct.kb[i]!r}: must be <= kc{i + 1} = constraints.kc[{i}]"
+                f" = {cfg.kc[i]!r} (a barrier wider than the state bound it protects)"
+            )
     # Each network must respond over the whole box it is meant to learn: the intervals
     # [o_j - width, o_j + width] (where s_j > exp(-1)) of its nodes cover [-kc_i, kc_i].
     covered = [
@@ -505,9 +513,18 @@ def load(path: str | Path) -> Config:
     return from_dict(raw, name=path.stem, source=str(path))
 
 
+# The config's name (its file name) is printed into every generated file's banner comment.
+_SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
+
+
 def from_dict(raw: dict, name: str = "config", source: str = "<dict>") -> Config:
     """Validate an already-parsed TOML document (see :func:`load`)."""
     rd = _Reader()
+    if not _SAFE_NAME.match(name):
+        rd.errors.append(
+            f"name = {name!r} (the config's file name): letters, digits, '_', '-', '.', '+'"
+            " only, starting with a letter or digit (it is printed into the generated C)"
+        )
     cfg = _parse(raw, rd, name)
     if not rd.errors:
         try:

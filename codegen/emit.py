@@ -45,11 +45,39 @@ class Build:
         return self.prefix.rstrip("_")
 
 
-BUILDS = (
-    Build("ehs_ctrl_", DOUBLE, "log"),  # the product
-    Build("ehs_ctrl_f32_", FLOAT, "log"),  # the same, single precision for FPU-only-float MCUs
-    Build("ehs_ctrl_quad_", DOUBLE, "quadratic"),  # the paper's "without constraints" comparison
-)
+DEFAULT_PREFIX = "ehs_ctrl"
+# C99 guarantees 31 significant characters in external identifiers; the longest we emit is
+# <prefix>_quad_params_default.
+_LONGEST_SUFFIX = "_quad_params_default"
+MAX_PREFIX = 31 - len(_LONGEST_SUFFIX)
+
+
+def check_prefix(prefix: str) -> str:
+    """The symbol prefix of the controller builds, or ValueError naming the rule it breaks."""
+    if not (_C_IDENTIFIER.match(prefix) and not prefix.startswith("_")):
+        raise ValueError(
+            f"prefix = {prefix!r}: must be a C identifier (letters, digits and '_', starting"
+            " with a letter; a leading '_' is reserved to the C implementation)"
+        )
+    if len(prefix) > MAX_PREFIX:
+        raise ValueError(
+            f"prefix = {prefix!r}: at most {MAX_PREFIX} characters, so that every external"
+            f" symbol ({prefix}{_LONGEST_SUFFIX}) fits C99's 31 significant characters"
+        )
+    return prefix
+
+
+def builds(prefix: str = DEFAULT_PREFIX) -> tuple[Build, ...]:
+    """The three controller builds of generated/, their symbols starting with ``prefix``."""
+    check_prefix(prefix)
+    return (
+        Build(f"{prefix}_", DOUBLE, "log"),  # the product
+        Build(f"{prefix}_f32_", FLOAT, "log"),  # the same in float, for single-precision FPUs
+        Build(f"{prefix}_quad_", DOUBLE, "quadratic"),  # the paper's "without constraints"
+    )
+
+
+BUILDS = builds()
 
 
 def banner(cfg: Config) -> str:
@@ -86,6 +114,7 @@ def _defaults(cfg: Config, real: RealType) -> str:
     fields = [
         *((f"c[{i}]", f"controller.c[{i}]", v) for i, v in enumerate(ct.c)),
         *((f"kb[{i}]", f"controller.kb[{i}]", v) for i, v in enumerate(ct.kb)),
+        *((f"kc[{i}]", f"constraints.kc[{i}]", v) for i, v in enumerate(cfg.kc)),
         *((f"sigma[{i}]", f"1/controller.sigma_inv[{i}]", v) for i, v in enumerate(ct.sigma)),
         *((f"tau[{i}]", f"controller.tau[{i}]", v) for i, v in enumerate(ct.tau)),
         ("Ts", "controller.Ts", ct.Ts),
@@ -181,6 +210,15 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
         ),
         defaults=_defaults(cfg, build.real),
         barrier_check=barrier_check,
+        state_check=(
+            "    for (i = 0; i < 3; ++i) {\n"
+            f"        if (!({build.real.call('fabs')}(in->x[i]) < c->p.kc[i])) {{\n"
+            f"            return {build.prefix.upper()}ERR_STATE;\n"
+            "        }\n"
+            "    }\n"
+            if build.barrier == "log"
+            else ""
+        ),
         # the numerical check only where no barrier fault came first
         unless_barrier=f"(status == {build.prefix.upper()}OK) && "
         if build.barrier == "log"
@@ -228,10 +266,11 @@ def render_lyapunov(cfg: Config) -> dict[str, str]:
     }
 
 
-def render(cfg: Config, form: Form = DERIVED) -> dict[str, str]:
-    """Every file of generated/, as {file name: text} (``form``: see render_controller)."""
+def render(cfg: Config, form: Form = DERIVED, prefix: str = DEFAULT_PREFIX) -> dict[str, str]:
+    """Every file of generated/, as {file name: text} (``form``: see render_controller; the
+    controllers' symbols and file names start with ``prefix``)."""
     files: dict[str, str] = {}
-    for build in BUILDS:
+    for build in builds(prefix):
         files.update(render_controller(cfg, build, form))
     files.update(render_plant(cfg))
     files.update(render_lyapunov(cfg))

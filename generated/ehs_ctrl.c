@@ -405,6 +405,9 @@ void ehs_ctrl_params_default(ehs_ctrl_params_t *p)
     p->kb[0] = 0.017453292519943295;
     p->kb[1] = 0.6981317007977318;
     p->kb[2] = 1933.3333333333333;
+    p->kc[0] = 0.19198621771937624;
+    p->kc[1] = 0.6981317007977318;
+    p->kc[2] = 1933.3333333333333;
     p->sigma[0] = 0.5882352941176471;
     p->sigma[1] = 0.6666666666666666;
     p->tau[0] = 2.6;
@@ -437,6 +440,8 @@ int ehs_ctrl_init(ehs_ctrl_t *c, const ehs_ctrl_params_t *p)
         return EHS_CTRL_ERR_PARAM;
     }
     if (!ehs_ctrl_all_positive(p->c, 3) || !ehs_ctrl_all_positive(p->kb, 3)
+        || !ehs_ctrl_all_positive(p->kc, 3) || !(p->kb[0] <= p->kc[0])
+        || !(p->kb[1] <= p->kc[1]) || !(p->kb[2] <= p->kc[2])
         || !ehs_ctrl_all_positive(p->sigma, 2) || !ehs_ctrl_all_positive(p->tau, 2)
         || !ehs_ctrl_all_positive(&p->Ts, 1) || !ehs_ctrl_all_positive(&p->J, 1)
         || !ehs_ctrl_all_positive(&p->Dm, 1) || !ehs_ctrl_all_positive(&p->beta_e, 1)
@@ -510,6 +515,11 @@ int ehs_ctrl_law(const ehs_ctrl_t *c, const ehs_ctrl_input_t *in, const ehs_ctrl
     }
     if (!((fabs(in->x[2]) * c->k[12]) < c->k[11])) {
         return EHS_CTRL_ERR_PRESSURE;
+    }
+    for (i = 0; i < 3; ++i) {
+        if (!(fabs(in->x[i]) < c->p.kc[i])) {
+            return EHS_CTRL_ERR_STATE;
+        }
     }
 
     ehs_ctrl_kernel_law(in->x, in->yd, W1, W2, c->k, &u, z, dW1, dW2);

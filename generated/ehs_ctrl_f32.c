@@ -405,6 +405,9 @@ void ehs_ctrl_f32_params_default(ehs_ctrl_f32_params_t *p)
     p->kb[0] = 1.7453292e-02f;
     p->kb[1] = 6.981317e-01f;
     p->kb[2] = 1.9333334e+03f;
+    p->kc[0] = 1.9198622e-01f;
+    p->kc[1] = 6.981317e-01f;
+    p->kc[2] = 1.9333334e+03f;
     p->sigma[0] = 5.882353e-01f;
     p->sigma[1] = 6.666667e-01f;
     p->tau[0] = 2.6e+00f;
@@ -437,6 +440,8 @@ int ehs_ctrl_f32_init(ehs_ctrl_f32_t *c, const ehs_ctrl_f32_params_t *p)
         return EHS_CTRL_F32_ERR_PARAM;
     }
     if (!ehs_ctrl_f32_all_positive(p->c, 3) || !ehs_ctrl_f32_all_positive(p->kb, 3)
+        || !ehs_ctrl_f32_all_positive(p->kc, 3) || !(p->kb[0] <= p->kc[0])
+        || !(p->kb[1] <= p->kc[1]) || !(p->kb[2] <= p->kc[2])
         || !ehs_ctrl_f32_all_positive(p->sigma, 2) || !ehs_ctrl_f32_all_positive(p->tau, 2)
         || !ehs_ctrl_f32_all_positive(&p->Ts, 1) || !ehs_ctrl_f32_all_positive(&p->J, 1)
         || !ehs_ctrl_f32_all_positive(&p->Dm, 1) || !ehs_ctrl_f32_all_positive(&p->beta_e, 1)
@@ -510,6 +515,11 @@ int ehs_ctrl_f32_law(const ehs_ctrl_f32_t *c, const ehs_ctrl_f32_input_t *in, co
     }
     if (!((fabsf(in->x[2]) * c->k[12]) < c->k[11])) {
         return EHS_CTRL_F32_ERR_PRESSURE;
+    }
+    for (i = 0; i < 3; ++i) {
+        if (!(fabsf(in->x[i]) < c->p.kc[i])) {
+            return EHS_CTRL_F32_ERR_STATE;
+        }
     }
 
     ehs_ctrl_f32_kernel_law(in->x, in->yd, W1, W2, c->k, &u, z, dW1, dW2);

@@ -9,9 +9,10 @@
  * No malloc, no stdio, no mutable globals; C99. Units: SI and radians. Do not compile with
  * -ffast-math: it would remove the NaN/Inf checks (the source refuses it with #error).
  *
- * Checked at run time: finite inputs, the barriers |z_i| < kb_i (log BLF build), the load
- * pressure |J x3 / Dm| < Ps. Not checked: the state bounds |x_i| < kc_i themselves, which the
- * barriers imply only when kc_i >= kb_i + sup|alpha_{i-1}| (see configs/paper.toml).
+ * Checked at run time: finite inputs, the load pressure |J x3 / Dm| < Ps, and in the log BLF
+ * build the state bounds |x_i| < kc_i and the barriers |z_i| < kb_i (the barriers imply the
+ * bounds only when kc_i >= kb_i + sup|alpha_{i-1}|, see configs/paper.toml, so both are
+ * checked). init refuses kb_i > kc_i: a barrier set wider than the bounds it protects.
  *
  * Usage:
  *     ehs_ctrl_f32_params_t p;  ehs_ctrl_f32_t c;  ehs_ctrl_f32_input_t in;  ehs_ctrl_f32_output_t out;
@@ -42,7 +43,8 @@ enum {
     EHS_CTRL_F32_ERR_NONFINITE = -2,   /* an input (x or yd) is NaN or infinite */
     EHS_CTRL_F32_ERR_BARRIER = -3,     /* some |z_i| >= kb_i: outside the barrier set (log BLF only) */
     EHS_CTRL_F32_ERR_PRESSURE = -4,    /* |J x3 / Dm| >= Ps: load pressure outside the supply, g undefined */
-    EHS_CTRL_F32_ERR_NUMERIC = -5      /* z came out NaN, or u or a weight update non-finite */
+    EHS_CTRL_F32_ERR_NUMERIC = -5,     /* z came out NaN, or u or a weight update non-finite */
+    EHS_CTRL_F32_ERR_STATE = -6        /* some |x_i| >= kc_i: a state outside its bound (log BLF only) */
 };
 
 /* One sample of measurements and reference. */
@@ -60,6 +62,7 @@ typedef struct {
 typedef struct {
     ehs_ctrl_f32_real c[3];      /* gains c1..c3 > 0 [1/s] */
     ehs_ctrl_f32_real kb[3];     /* barrier widths on z1..z3 > 0 [rad, rad/s, rad/s^2] */
+    ehs_ctrl_f32_real kc[3];     /* state bounds |x_i| < kc_i, each >= kb_i [rad, rad/s, rad/s^2] */
     ehs_ctrl_f32_real sigma[2];  /* sigma_i > 0; the laws are dW_i/dt = sigma_i^-1 (...) */
     ehs_ctrl_f32_real tau[2];    /* leakage tau_i > 0 of the adaptive laws */
     ehs_ctrl_f32_real Ts;        /* sample time > 0 [s]: weights advance one forward-Euler step */

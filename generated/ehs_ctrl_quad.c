@@ -364,6 +364,9 @@ void ehs_ctrl_quad_params_default(ehs_ctrl_quad_params_t *p)
     p->kb[0] = 0.017453292519943295;
     p->kb[1] = 0.6981317007977318;
     p->kb[2] = 1933.3333333333333;
+    p->kc[0] = 0.19198621771937624;
+    p->kc[1] = 0.6981317007977318;
+    p->kc[2] = 1933.3333333333333;
     p->sigma[0] = 0.5882352941176471;
     p->sigma[1] = 0.6666666666666666;
     p->tau[0] = 2.6;
@@ -396,6 +399,8 @@ int ehs_ctrl_quad_init(ehs_ctrl_quad_t *c, const ehs_ctrl_quad_params_t *p)
         return EHS_CTRL_QUAD_ERR_PARAM;
     }
     if (!ehs_ctrl_quad_all_positive(p->c, 3) || !ehs_ctrl_quad_all_positive(p->kb, 3)
+        || !ehs_ctrl_quad_all_positive(p->kc, 3) || !(p->kb[0] <= p->kc[0])
+        || !(p->kb[1] <= p->kc[1]) || !(p->kb[2] <= p->kc[2])
         || !ehs_ctrl_quad_all_positive(p->sigma, 2) || !ehs_ctrl_quad_all_positive(p->tau, 2)
         || !ehs_ctrl_quad_all_positive(&p->Ts, 1) || !ehs_ctrl_quad_all_positive(&p->J, 1)
         || !ehs_ctrl_quad_all_positive(&p->Dm, 1) || !ehs_ctrl_quad_all_positive(&p->beta_e, 1)

@@ -121,6 +121,15 @@ def test_kb1_wider_than_kc1_minus_a0(raw):
     assert any(r.startswith("controller.kb[0] = 0.05") and "kb1 + A0" in r for r in reasons(raw))
 
 
+@pytest.mark.parametrize("i", [1, 2])
+def test_barrier_wider_than_its_state_bound(raw, i):
+    raw["controller"]["kb"][i] = raw["constraints"]["kc"][i] * 1.01
+    assert any(
+        r.startswith(f"controller.kb[{i}] = ") and f"must be <= kc{i + 1}" in r
+        for r in reasons(raw)
+    )
+
+
 def test_unknown_field_is_named(raw):
     raw["controller"]["gain"] = 1.0
     assert any(r.startswith("controller.gain: unknown field") for r in reasons(raw))

@@ -29,6 +29,7 @@ STATUS_NAMES = (
     "ERR_BARRIER",
     "ERR_PRESSURE",
     "ERR_NUMERIC",
+    "ERR_STATE",
 )
 INPUT_FIELDS = [("x", 0), ("x", 1), ("x", 2), ("yd", 0), ("yd", 1), ("yd", 2), ("yd", 3)]
 POSITIVE_PARAMS = [
@@ -38,6 +39,9 @@ POSITIVE_PARAMS = [
     ("kb", 0),
     ("kb", 1),
     ("kb", 2),
+    ("kc", 0),
+    ("kc", 1),
+    ("kc", 2),
     ("sigma", 0),
     ("sigma", 1),
     ("tau", 0),
@@ -144,9 +148,10 @@ def nominal(cfg, t: float = 0.0) -> tuple[list[float], list[float]]:
     return list(cfg.initial.x), list(reference_signal(cfg, t))
 
 
-def warmed(api: Api, cfg, steps: int = 3):
-    """An instance after a few OK steps, so its weights differ from W1_0, W2_0."""
-    c = api.new(cfg)
+def warmed(api: Api, cfg, steps: int = 3, p=None):
+    """An instance (of ``p``, default the config's) after a few OK steps, so its weights
+    differ from W1_0, W2_0."""
+    c = api.new(cfg, p)
     for k in range(steps):
         assert api.step(c, *nominal(cfg, k * cfg.controller.Ts)).status == api.code("OK")
     assert weights(c) != weights_of(cfg)
@@ -246,9 +251,16 @@ WIDE_PS = 1e9  # x3 up to 29000 rad/s^2
 PLACES = {"inside": lambda b: 0.999, "at": lambda b: 1.0 + b.at, "past": lambda b: 1.5}
 
 
+def unbounded(p, api: Api):
+    """Params with the state bounds kc out of reach, for tests of the checks behind them."""
+    p.kc = [float(np.finfo(api.build.real).max)] * 3
+    return p
+
+
 def barrier_params(api: Api, cfg, index: int):
     p = api.params(cfg)
     p.Ps = WIDE_PS
+    unbounded(p, api)  # the state bounds are tested on their own below
     if index != 2:
         p.kb[2] = WIDE_KB3
     return p
@@ -347,6 +359,54 @@ def test_quadratic_has_no_barrier(quad, cfg, index, sign):
 
 
 # ---------------------------------------------------------------------------------------------
+# The state bounds |x_i| < kc_i (log BLF builds): a state at or past its bound is refused before
+# the kernel runs. Ps is raised so that x3 near kc3 is not a pressure fault instead.
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])
+@pytest.mark.parametrize("place", ["at", "past"])
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_state_bound(api, cfg, index, place, sign):
+    p = api.params(cfg)
+    p.Ps = WIDE_PS
+    c = warmed(api, cfg, p=p)
+    before = weights(c)
+    x, yd = nominal(cfg)
+    kc = float(api.build.real(cfg.kc[index]))
+    x[index] = sign * (kc if place == "at" else 1.5 * kc)
+    assert_error(api, api.step(c, x, yd), "ERR_STATE")
+    assert weights(c) == before
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_just_inside_the_state_bound_is_not_a_state_fault(api, cfg, index):
+    p = api.params(cfg)
+    p.Ps = WIDE_PS
+    x, yd = nominal(cfg)
+    real = api.build.real
+    x[index] = float(np.nextafter(real(cfg.kc[index]), real(0)))
+    r = api.step(api.new(cfg, p), x, yd)
+    assert r.status in api.codes() - {api.code("ERR_STATE")}
+
+
+def test_quadratic_has_no_state_bound(quad, cfg):
+    x, yd = nominal(cfg)
+    x[1] = 1.5 * cfg.kc[1]
+    assert quad.step(quad.new(cfg), x, yd).status == quad.code("OK")
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_init_rejects_a_barrier_wider_than_its_state_bound(api, cfg, index):
+    c = api.new(cfg)
+    p = api.params(cfg)
+    p.kb[index] = float(np.nextafter(api.build.real(p.kc[index]), api.build.real(INF)))
+    assert api.init(c, p) == api.code("ERR_PARAM")
+    assert_refused(api, c, cfg)
+    p.kb[index] = p.kc[index]  # equal is allowed (configs/paper.toml has kb2 = kc2)
+    assert api.init(c, p) == api.code("OK")
+
+
+# ---------------------------------------------------------------------------------------------
 # Load pressure |J x3 / Dm| < Ps, checked in the build's own arithmetic.
 
 
@@ -380,17 +440,20 @@ def test_pressure_just_inside_is_not_pressure(api, cfg, sign):
     real = api.build.real
     x, yd = nominal(cfg)
     x[2] = sign * float(np.nextafter(real(pressure_edge(api, p)), real(0)))
-    r = api.step(api.new(cfg), x, yd)
+    r = api.step(api.new(cfg, unbounded(p, api)), x, yd)  # x3 here is past kc3
     assert r.status in api.codes() - {api.code("ERR_PRESSURE")}
 
 
 def test_priority_nonfinite_pressure_barrier(api, cfg):
-    """step checks the inputs, then the pressure, then (after the kernel) the barrier."""
+    """step checks the inputs, the pressure, the state bounds, then (after the kernel) the
+    barriers."""
     p = api.params(cfg)
     c = api.new(cfg)
     x, yd = nominal(cfg)
     x[0] = yd[0] + 1.5 * cfg.controller.kb[0]  # outside barrier 1
     assert_error(api, api.step(c, x, yd), "ERR_BARRIER")
+    x[1] = 1.5 * cfg.kc[1]  # and outside the speed bound
+    assert_error(api, api.step(c, x, yd), "ERR_STATE")
     x[2] = 2.0 * pressure_edge(api, p)  # and outside the supply
     assert_error(api, api.step(c, x, yd), "ERR_PRESSURE")
     yd[3] = NAN  # and a NaN
@@ -415,12 +478,12 @@ SATURATION_STATES = {"positive": lambda cfg: nominal(cfg), "negative": negative_
 @pytest.mark.parametrize("state", list(SATURATION_STATES))
 def test_saturated(api, cfg, state):
     x, yd = SATURATION_STATES[state](cfg)
-    free = api.new(cfg)
+    free = api.new(cfg, unbounded(api.params(cfg), api))  # the negative state is past kc2
     unlimited = api.step(free, x, yd)
     assert unlimited.status == api.code("OK")
     assert (unlimited.u > 0) == (state == "positive")
 
-    p = api.params(cfg)
+    p = unbounded(api.params(cfg), api)
     p.u_max = 0.01
     c = api.new(cfg, p)
     r = api.step(c, x, yd)
@@ -455,7 +518,7 @@ def huge_weights(api: Api, cfg):
 def overflowing_z(api: Api, cfg):
     x, yd = nominal(cfg)
     x[0], yd[0] = api.build.huge, -api.build.huge  # z1 = x1 - yd overflows to inf
-    return api.params(cfg), (x, yd)
+    return unbounded(api.params(cfg), api), (x, yd)
 
 
 @pytest.mark.parametrize(
@@ -692,11 +755,12 @@ def near_supply_state(cfg) -> tuple[list[float], list[float]]:
 
 
 def test_u_stays_within_u_max_near_the_supply(api, cfg, shipped_cfg):
-    x, yd = near_supply_state(cfg)
-    unlimited = api.step(api.new(cfg), x, yd)
+    x, yd = near_supply_state(cfg)  # x3 past kc3: the state bound would refuse it first
+    unlimited = api.step(api.new(cfg, unbounded(api.params(cfg), api)), x, yd)
     assert unlimited.status == api.code("OK")
     assert abs(unlimited.u) > 1e3  # what the law asks for here, unlimited
-    r = api.step(api.new(shipped_cfg), x, yd)  # the shipped u_max
+    shipped = unbounded(api.params(shipped_cfg), api)
+    r = api.step(api.new(shipped_cfg, shipped), x, yd)  # the shipped u_max
     assert r.status == api.code("SATURATED")
     assert abs(r.u) == shipped_cfg.controller.u_max > 0
 

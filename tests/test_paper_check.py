@@ -74,4 +74,5 @@ def test_printed_xi_sign_breaches_a_barrier_and_the_derived_law_does_not(cfg, tm
     }
     assert sims["derived"].status == "runs"
     assert sims["Xi sign as printed"].status == "fault"
-    assert "status -3" in sims["Xi sign as printed"].evidence  # ERR_BARRIER
+    # the wrong sign drives a state out of its bound within the first milliseconds
+    assert "ERR_STATE (status -6)" in sims["Xi sign as printed"].evidence

@@ -13,13 +13,19 @@ from verify.simulate import fill_params
 OUTPUTS = ("u", "z", "dW1", "dW2")
 
 
+UNBOUNDED = 1e30  # a state bound no point reaches (and finite in float)
+
+
 def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.ndarray]:
     """``<prefix>law`` at each point and its weights; also returns each call's status.
 
-    Without saturation, so that u is the law's own; every other parameter is the config's.
+    Without saturation, so that u is the law's own, and without the state bounds: the points
+    fill the barrier set, where x_i = z_i + alpha_{i-1} may pass kc_i (that check is
+    tests/test_faults.py's). Every other parameter is the config's.
     """
     p = fill_params(ffi, prefix, cfg)
     p.u_max = 0.0
+    p.kc = [UNBOUNDED] * 3
     c = ffi.new(f"{prefix}t *")
     if getattr(lib, f"{prefix}init")(c, p) != 0:
         raise ValueError(f"{prefix}init rejected the parameters of {cfg.name}")

@@ -481,9 +481,13 @@ def simulate_printed(cfg: Config, cache: Path | None = None, only=None) -> list[
             with np.errstate(invalid="ignore"):
                 rx, _ = tr.ratios(cfg.kc, cfg.controller.kb)
             if len(bad):
-                what = (
-                    f"first fault (status {tr.status[bad[0]]}) at t = {tr.t[bad[0]] * 1e3:.3g} ms"
-                )
+                k, code = bad[0], int(tr.status[bad[0]])
+                name = simulate.status_names(lib).get(code, "?")
+                what = f"first fault {name} (status {code}) at t = {tr.t[k] * 1e3:.3g} ms"
+                if name == "ERR_STATE":
+                    over = np.abs(tr.x[k]) / np.asarray(cfg.kc)
+                    i = int(np.argmax(over))
+                    what += f" (|x{i + 1}|/kc{i + 1} = {over[i]:.3g})"
             else:
                 what = (
                     f"no fault in {cfg.simulation.duration:g} s; max|x|/kc = "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,11 +14,19 @@ from codegen.plant import param_values
 BUILDS = {"log": ("ehs_ctrl_", "ehs_sim_run"), "quadratic": ("ehs_ctrl_quad_", "ehs_sim_run_quad")}
 
 
+def status_names(lib, prefix: str = "ehs_ctrl_") -> dict[int, str]:
+    """The build's return codes as {value: name}, read from the compiled enum."""
+    enum = prefix.upper()
+    status = re.compile(rf"{enum}(OK|SATURATED|ERR_[A-Z]+)")  # not another build's EHS_CTRL_F32_
+    return {getattr(lib, n): n[len(enum) :] for n in dir(lib) if status.fullmatch(n)}
+
+
 def fill_params(ffi, prefix: str, cfg: Config):
     """A new ``<prefix>params_t`` holding the config's controller (not the compiled defaults)."""
     ct, pl = cfg.controller, cfg.plant
     p = ffi.new(f"{prefix}params_t *")
     p.c, p.kb, p.sigma, p.tau = list(ct.c), list(ct.kb), list(ct.sigma), list(ct.tau)
+    p.kc = list(cfg.kc)
     p.Ts, p.u_max = ct.Ts, ct.u_max
     p.W1_0, p.W2_0 = list(cfg.initial.W1), list(cfg.initial.W2)
     for name in ("J", "Dm", "beta_e", "Vt", "kt", "Ps"):
@@ -75,6 +84,20 @@ def from_log(log: np.ndarray, r1: int, x_end, x_absmax, faults: int) -> Trajecto
     )
 
 
+def _samples(ffi, values, shape: tuple[int, ...], name: str):
+    """A C double array of exactly ``shape`` (or NULL for None), checked finite."""
+    if values is None:
+        return ffi.NULL
+    a = np.ascontiguousarray(values, dtype=float)
+    if a.shape != shape:
+        raise ValueError(f"{name}: shape {a.shape}, must be {shape} (one per sample)")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: must be finite")
+    if name == "hold" and not np.all(a > 0):
+        raise ValueError("hold: every sample duration must be > 0")
+    return ffi.from_buffer("double[]", a)
+
+
 def closed_loop(
     ffi,
     lib,
@@ -87,6 +110,8 @@ def closed_loop(
     start: int = 0,
     plant=None,
     continuous: bool = False,
+    noise=None,
+    hold=None,
 ) -> Trajectory:
     """Run the C closed loop for ``duration`` seconds (default: the config's).
 
@@ -103,6 +128,10 @@ def closed_loop(
     continuous : bool
         Evaluate the law at every RK4 stage and integrate the adaptive laws with the plant
         (continuous-time control), instead of the controller at Ts with zero-order hold.
+    noise : array (n, 3), optional
+        Measurement noise added to the state the controller is given, sample by sample.
+    hold : array (n,), optional
+        The duration of each sample [s] in place of Ts (timing jitter).
     """
     if barrier not in BUILDS:
         raise ValueError(f"barrier = {barrier!r}: must be one of {', '.join(BUILDS)}")
@@ -121,14 +150,14 @@ def closed_loop(
     xmax = np.zeros(3)
     x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
+    args = [c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x), int(start), n,
+            cfg.simulation.substeps]  # fmt: skip
+    if noise is not None or hold is not None:
+        if continuous:
+            raise ValueError("noise and hold apply to the sampled loop, not continuous=True")
+        fn += "_perturbed"
+        args += [_samples(ffi, noise, (n, 3), "noise"), _samples(ffi, hold, (n,), "hold")]
     faults = getattr(lib, fn)(
-        c,
-        ffi.from_buffer("double[]", pp),
-        ffi.from_buffer("double[]", x),
-        int(start),
-        n,
-        cfg.simulation.substeps,
-        ffi.from_buffer("double[]", log),
-        ffi.from_buffer("double[]", xmax),
+        *args, ffi.from_buffer("double[]", log), ffi.from_buffer("double[]", xmax)
     )
     return from_log(log, r1, x, xmax, int(faults))

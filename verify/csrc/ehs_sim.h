@@ -23,6 +23,15 @@ long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n, in
 long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, long n,
                       int substeps, double *log, double *xmax);
 
+/* The same with a measurement and timing model (ehs_sim_impl.h): noise, n rows of 3 added to
+ * the state the controller sees; hold, n sample durations in place of Ts. Either may be NULL. */
+long ehs_sim_run_perturbed(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n,
+                           int substeps, const double *noise, const double *hold, double *log,
+                           double *xmax);
+long ehs_sim_run_quad_perturbed(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0,
+                                long n, int substeps, const double *noise, const double *hold,
+                                double *log, double *xmax);
+
 /* The same, with continuous control: the law evaluated at every RK4 stage and the weights
  * integrated with the plant (continuous adaptive laws), instead of Ts-sampled with ZOH. The
  * log's u and z are the law's at the sample instants; c's weights are updated at the end. */

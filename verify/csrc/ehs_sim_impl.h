@@ -2,22 +2,29 @@
  * the log-barrier and the comparison controller share one loop (ehs_sim.c), and the test
  * firmware runs the same loop on the target with the double or the float controller
  * (firmware/closed_loop.c). SIM_REAL is the controller's real type; the plant is double.
- * SIM_FN_CONT (continuous control) is instantiated only where it is defined. */
-long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
-            double *log, double *xmax)
+ * SIM_FN_CONT (continuous control) is instantiated only where it is defined.
+ *
+ * SIM_FN_PERTURBED is the loop itself, with optional imperfections (NULL for none):
+ * noise: n rows of 3, added to the state the controller is given (not to the plant's);
+ * hold:  n sample durations: sample k holds u for hold[k] seconds (timing jitter; the
+ *        controller still advances its weights by its own Ts). Without it t_k = (k0 + k) Ts. */
+long SIM_FN_PERTURBED(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
+                      const double *noise, const double *hold, double *log, double *xmax)
 {
-    const double Ts = c->p.Ts, h = Ts / substeps;
+    const double Ts = c->p.Ts;
     const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
+    double t_held = (double)k0 * Ts;  /* with hold: the sum of the holds so far */
     long k, faults = 0;
     int s, i;
     for (k = 0; k < n; ++k) {
-        double t = (double)(k0 + k) * Ts, *row = log + k * width;
+        double t = hold ? t_held : (double)(k0 + k) * Ts, *row = log + k * width;
+        double h = (hold ? hold[k] : Ts) / substeps;
         SIM_INPUT_T in;
         SIM_OUTPUT_T out;
         double yd[4], u;
         int status;
         ehs_reference(t, yd);
-        for (i = 0; i < 3; ++i) in.x[i] = (SIM_REAL)x[i];
+        for (i = 0; i < 3; ++i) in.x[i] = (SIM_REAL)(noise ? x[i] + noise[3 * k + i] : x[i]);
         for (i = 0; i < 4; ++i) in.yd[i] = (SIM_REAL)yd[i];
         for (i = 0; i < SIM_N1; ++i) row[13 + i] = (double)c->W1[i];
         for (i = 0; i < SIM_N2; ++i) row[13 + SIM_N1 + i] = (double)c->W2[i];
@@ -44,8 +51,15 @@ long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int sub
                 if (!(fabs(x[i]) <= xmax[i])) xmax[i] = fabs(x[i]);  /* NaN propagates */
             }
         }
+        if (hold) t_held += hold[k];
     }
     return faults;
+}
+
+long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
+            double *log, double *xmax)
+{
+    return SIM_FN_PERTURBED(c, pp, x, k0, n, substeps, NULL, NULL, log, xmax);
 }
 
 #ifdef SIM_FN_CONT

@@ -7,6 +7,7 @@
  *           doubles (max |x_i| over every RK4 step), then int32 faults (samples with status < 0)
  */
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #include "ctrl_build.h"
@@ -15,6 +16,7 @@
 #include "semihost.h"
 
 #define SIM_FN loop_run
+#define SIM_FN_PERTURBED loop_run_perturbed
 #define SIM_CTRL_T CTRL(t)
 #define SIM_INPUT_T CTRL(input_t)
 #define SIM_OUTPUT_T CTRL(output_t)
@@ -24,6 +26,9 @@
 #define SIM_N2 CTRL_N2
 static long loop_run(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
                      double *log, double *xmax);
+static long loop_run_perturbed(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n,
+                               int substeps, const double *noise, const double *hold,
+                               double *log, double *xmax);
 #include "ehs_sim_impl.h"
 
 enum { CHUNK = 256, WIDTH = EHS_SIM_LOG_WIDTH(CTRL_N1, CTRL_N2) };

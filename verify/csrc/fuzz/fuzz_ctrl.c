@@ -125,7 +125,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         out.u = (ctrl_real)NAN;  /* sentinels: step must write every output */
         for (i = 0; i < 3; ++i) out.z[i] = (ctrl_real)NAN;
         status = CTRL(step)(&c, &in, &out);
-        REQUIRE(status >= -5 && status <= 1);
+        REQUIRE(status >= -6 && status <= 1);
         REQUIRE(isfinite(out.u));
         REQUIRE(all_finite(out.z, 3));
         if (status < 0) {

@@ -1,0 +1,89 @@
+"""The Monte Carlo campaign: seeded runs are reproducible alone, the same code runs on a
+process pool and on a (local) Dask cluster with identical results, and a broken constraint is
+reported as such."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from verify import build, campaign
+
+CONFIG = REPO / "configs" / "paper.toml"
+RUNS = 16  # two of each kind
+DURATION = 0.3
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("cffi")
+    build.build(REPO / "generated", cache)  # built once; every worker loads it
+    return campaign.tasks(RUNS, 7, DURATION, CONFIG, REPO / "generated", cache)
+
+
+@pytest.fixture(scope="module")
+def pooled(work):
+    with cf.ProcessPoolExecutor(2) as ex:
+        return campaign.run_campaign(work, ex)
+
+
+def test_every_kind_runs_and_nominal_kinds_keep_the_constraints(pooled):
+    assert [r.index for r in pooled] == list(range(RUNS))
+    assert {r.kind for r in pooled} == set(campaign.KINDS)
+    for r in pooled:
+        assert sum(r.statuses.values()) == round(DURATION / 1e-4)
+        assert r.held == (r.margin > 0 and not any(k.startswith("ERR") for k in r.statuses))
+    # the mildest kinds, at these spreads, keep every bound in a short run
+    for r in pooled:
+        if r.kind in ("friction and leakage", "timing jitter", "disturbances"):
+            assert r.held, r
+
+
+def test_a_run_reruns_alone_to_the_same_numbers(work, pooled):
+    for i in (3, RUNS - 1):
+        assert campaign.run_one(work[i]) == pooled[i]
+
+
+def test_the_draws_differ_between_runs_and_seeds(work):
+    cfg = campaign._config(str(CONFIG))
+    a = campaign.draw(cfg, "plant mismatch", np.random.default_rng([7, 0]), 10)[5]
+    b = campaign.draw(cfg, "plant mismatch", np.random.default_rng([7, 8]), 10)[5]
+    c = campaign.draw(cfg, "plant mismatch", np.random.default_rng([8, 0]), 10)[5]
+    assert a != b and a != c
+
+
+def test_a_valve_too_weak_to_follow_breaks_a_constraint_and_says_so(work):
+    weak = dataclasses.replace(
+        work[4], kind="valve limit", spread=campaign.Spread(u_max=(0.01, 0.02))
+    )
+    r = campaign.run_one(weak)
+    assert not r.held and r.margin < 0
+    assert r.statuses.get("ERR_BARRIER", 0) + r.statuses.get("ERR_STATE", 0) > 0
+    assert r.first_fault is not None
+
+
+def test_the_same_code_runs_on_a_dask_cluster(work, pooled):
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        on_dask = campaign.run_campaign(work, client.get_executor())
+    assert on_dask == pooled
+
+
+def test_summary_and_report(pooled, tmp_path):
+    rows = campaign.summary(pooled)
+    assert [r["kind"] for r in rows] == list(campaign.KINDS)
+    for row in rows:
+        rs = [r for r in pooled if r.kind == row["kind"]]
+        assert row["held"] == sum(r.held for r in rs) / len(rs)
+        assert row["worst_margin"] == min(r.margin for r in rs if r.held == min(x.held for x in rs))
+    text = campaign.markdown(pooled, rows, 1.0, "2 local processes", DURATION, 7)
+    assert "python -m verify.campaign --seed 7 --only" in text

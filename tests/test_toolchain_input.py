@@ -1,0 +1,134 @@
+"""Bad input to the toolchain (`python -m codegen generate`): every case exits non-zero with a
+message naming the field, value and rule, and leaves the output folder as it was. Nothing from
+a config or the command line reaches C source unchecked."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from codegen import config, emit
+from codegen.__main__ import main as codegen_main
+from conftest import REPO, require_tool
+
+PAPER = REPO / "configs" / "paper.toml"
+STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion"]
+
+
+def generate(*args: str) -> int:
+    return codegen_main(["generate", *args])
+
+
+def test_good_config_generates(tmp_path):
+    out = tmp_path / "out"
+    assert generate("--config", str(PAPER), "--out", str(out)) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(emit.render(config.load(PAPER)))
+
+
+BAD_CONFIGS = {
+    "malformed TOML": (lambda t: t.replace("[controller]", "[controller"), "malformed TOML"),
+    "unknown field": (lambda t: t.replace("[controller]", "[controller]\ngain = 3"), "gain"),
+    "missing field": (lambda t: t.replace("Ts = 1.0e-4", ""), "controller.Ts"),
+    "wrong type": (lambda t: t.replace("Ts = 1.0e-4", 'Ts = "fast"'), "controller.Ts"),
+    "out of range": (lambda t: t.replace("Ts = 1.0e-4", "Ts = -1.0e-4"), "controller.Ts"),
+    "non-finite": (lambda t: t.replace("Ts = 1.0e-4", "Ts = nan"), "controller.Ts"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_CONFIGS))
+def test_bad_config_is_named_and_writes_nothing(case, tmp_path, capsys):
+    edit, named = BAD_CONFIGS[case]
+    text = PAPER.read_text()
+    assert edit(text) != text, "the edit must apply"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(edit(text))
+    out = tmp_path / "out"
+    assert generate("--config", str(bad), "--out", str(out)) == 2
+    assert named in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["bad name", "évil", "x;y", "-flag", "a\nb"])
+def test_config_file_name_must_be_safe_in_c(name, tmp_path, capsys):
+    bad = tmp_path / f"{name}.toml"
+    bad.write_text(PAPER.read_text())
+    assert generate("--config", str(bad), "--out", str(tmp_path / "out")) == 2
+    err = capsys.readouterr().err
+    assert f"name = {name!r}" in err and "printed into the generated C" in err
+
+
+@pytest.mark.parametrize(
+    "prefix", ["1ctl", "my-ctl", "_ctl", "", "ctl name", "ctl*/", "abcdefghijkl", "ctl\n"]
+)
+def test_prefix_must_be_a_short_c_identifier(prefix, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert generate("--config", str(PAPER), "--out", str(out), "--prefix", prefix) == 2
+    err = capsys.readouterr().err
+    assert f"prefix = {prefix!r}" in err
+    assert "C identifier" in err or "31 significant characters" in err
+    assert not out.exists()
+
+
+def test_a_custom_prefix_builds_and_links_beside_the_default(tmp_path):
+    gcc = require_tool("gcc")
+    nm = require_tool("nm")
+    out = tmp_path / "pump"
+    assert generate("--config", str(PAPER), "--out", str(out), "--prefix", "pump_ctl") == 0
+    objs = []
+    for stem in ("pump_ctl", "pump_ctl_f32", "pump_ctl_quad"):
+        obj = tmp_path / f"{stem}.o"
+        subprocess.run([gcc, *STRICT, "-O2", "-c", str(out / f"{stem}.c"), "-o", str(obj)],
+                       check=True)  # fmt: skip
+        names = subprocess.run([nm, "-g", "--defined-only", str(obj)], capture_output=True,
+                               text=True, check=True).stdout.split()[2::3]  # fmt: skip
+        assert names and all(n.startswith(f"{stem}_") for n in names), names
+        objs.append(obj)
+    default = tmp_path / "ehs_ctrl.o"
+    subprocess.run([gcc, *STRICT, "-c", str(REPO / "generated" / "ehs_ctrl.c"), "-o", str(default)],
+                   check=True)  # fmt: skip
+    main = tmp_path / "main.c"
+    main.write_text(
+        '#include "ehs_ctrl.h"\n#include "pump_ctl.h"\n'
+        "int main(void) {\n"
+        "  ehs_ctrl_params_t p; ehs_ctrl_t c; pump_ctl_params_t q; pump_ctl_t d;\n"
+        "  ehs_ctrl_params_default(&p); pump_ctl_params_default(&q);\n"
+        "  return ehs_ctrl_init(&c, &p) | pump_ctl_init(&d, &q) | (PUMP_CTL_OK != 0);\n"
+        "}\n"
+    )
+    exe = tmp_path / "main"
+    subprocess.run([gcc, *STRICT, "-I", str(out), "-I", str(REPO / "generated"), str(main),
+                    *map(str, objs), str(default), "-lm", "-o", str(exe)], check=True)  # fmt: skip
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+def test_an_output_path_that_is_a_file_is_refused(tmp_path, capsys):
+    blocker = tmp_path / "generated"
+    blocker.write_text("not a folder")
+    assert generate("--config", str(PAPER), "--out", str(blocker)) == 2
+    assert f"output folder {str(blocker)!r}" in capsys.readouterr().err
+    assert blocker.read_text() == "not a folder"
+    assert generate("--config", str(PAPER), "--out", str(blocker / "sub")) == 2
+    assert "cannot create it" in capsys.readouterr().err
+
+
+def test_a_failed_write_leaves_the_previous_files_intact(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "generated"
+    assert generate("--config", str(PAPER), "--out", str(out)) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    # a different config, so that every file would change; the disk fills at the 4th file
+    other = tmp_path / "other.toml"
+    other.write_text(PAPER.read_text().replace("Ts = 1.0e-4", "Ts = 5.0e-5"))
+    real_mkstemp = emit.tempfile.mkstemp
+    calls = []
+
+    def failing_mkstemp(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            raise OSError(28, "No space left on device")
+        return real_mkstemp(*args, **kwargs)
+
+    monkeypatch.setattr(emit.tempfile, "mkstemp", failing_mkstemp)
+    assert generate("--config", str(other), "--out", str(out)) == 2
+    assert "No space left on device" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files either

@@ -1,0 +1,453 @@
+"""``python -m verify.campaign`` (``make campaign``): Monte Carlo robustness of the generated C
+controller in the C closed loop.
+
+Each run draws one kind of uncertainty (or all of them at once, "combined") from its own seed,
+``numpy.random.default_rng([seed, index])``, so any run can be rerun alone
+(``--only INDEX``): plant mismatch (J, B, beta_e, Ct, kt), the nonlinear friction and the
+leakage, disturbances d1 (torque) and d2 (flow), sensor noise, the valve limit, sample-time
+jitter, and initial conditions across the barrier sets (inside the state bounds). The
+controller keeps its nominal parameters throughout: it is the plant and the measurements that
+differ. Per run: every constraint held or not (state bounds over every RK4 step, barriers, no
+fault status), the smallest margin, tracking error, and the statuses seen.
+
+Runs are spread over a ``concurrent.futures`` executor: processes on this machine by default;
+``--scheduler ADDRESS`` sends them to a Dask cluster through
+``distributed.Client(ADDRESS).get_executor()`` -- the same code. Writes ``docs/campaign.md``,
+its figures, and every run's numbers to ``build/campaign/runs.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import dataclasses
+import io
+import json
+import math
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen import config
+from codegen.plant import param_values
+from verify import build as host_build
+from verify import report, simulate
+from verify.reference import controller as reference_controller
+from verify.reference import reference_signal
+
+KINDS = (
+    "plant mismatch",
+    "friction and leakage",
+    "disturbances",
+    "sensor noise",
+    "valve limit",
+    "timing jitter",
+    "initial conditions",
+    "combined",
+)
+SETTLE = 1.0  # s: tracking error is judged after the initial transient
+
+
+@dataclass(frozen=True)
+class Spread:
+    """How far each kind of uncertainty reaches (uniform draws within these bounds)."""
+
+    mismatch: float = 0.3  # J, B, beta_e, kt: factor in [1 - m, 1 + m]; Ct: log-uniform x/÷ 5
+    friction: float = 0.5  # Fc, Fs: factor in [1 - f, 1 + f]; Stribeck velocity x/÷ 2
+    leakage_quadratic: float = 2.0  # in [0, this] (nominal 0.5)
+    torque: float = 50.0  # N m amplitude of d1, up to (the load can reach Dm Ps = 580 N m)
+    flow: float = 2e-5  # m^3/s amplitude of d2, up to (the valve passes ~4e-4 at 10 V)
+    omega: tuple[float, float] = (0.5, 20.0)  # rad/s, disturbance frequencies
+    noise: tuple[float, float, float] = (1e-4, 5e-3, 30.0)  # std dev, up to, of x1, x2, x3
+    u_max: tuple[float, float] = (2.0, 10.0)  # V
+    jitter: float = 0.3  # hold = Ts (1 + U(-j, j)), j up to this
+    initial: float = 0.9  # |z_i(0)| up to this fraction of kb_i (and |x_i(0)| < kc_i)
+
+
+@dataclass(frozen=True)
+class Task:
+    index: int
+    seed: int
+    kind: str
+    duration: float
+    config: str  # path of the scenario TOML
+    generated: str
+    cache: str
+    spread: Spread = Spread()
+
+
+@dataclass(frozen=True)
+class RunResult:
+    index: int
+    seed: int
+    kind: str
+    held: bool
+    margin: float  # 1 - max over max|x_i|/kc_i and max|z_i|/kb_i (negative: a bound broke)
+    ratios_x: tuple[float, float, float]
+    ratios_z: tuple[float, float, float]
+    tracking_max: float  # max |z1| after SETTLE [rad]
+    tracking_rms: float  # RMS of z1 after SETTLE [rad]
+    statuses: dict[str, int]  # status name -> samples
+    first_fault: float | None  # t [s] of the first error status
+    drawn: dict[str, float]  # what this run changed
+
+    def command(self) -> str:
+        return f"python -m verify.campaign --seed {self.seed} --only {self.index}"
+
+
+_LIBS: dict[tuple[str, str], tuple] = {}
+_CONFIGS: dict[str, config.Config] = {}
+
+
+def _config(path: str) -> config.Config:
+    if path not in _CONFIGS:
+        _CONFIGS[path] = config.load(path)
+    return _CONFIGS[path]
+
+
+def _lib(generated: str, cache: str):
+    """The extension, loaded once per worker process (built by the parent beforehand)."""
+    key = (generated, cache)
+    if key not in _LIBS:
+        _LIBS[key] = host_build.build(generated, cache)
+    return _LIBS[key]
+
+
+def _initial_state(cfg, rng, spread: Spread) -> tuple[np.ndarray, dict]:
+    """x(0) with z(0) drawn inside the barrier set and every |x_i(0)| < kc_i."""
+    yd = np.asarray(reference_signal(cfg, 0.0), dtype=float)
+    kb, kc = np.asarray(cfg.controller.kb), np.asarray(cfg.kc)
+    W1, W2 = cfg.initial.W1, cfg.initial.W2
+    for _ in range(1000):
+        z = rng.uniform(-spread.initial, spread.initial, 3) * kb
+        x1 = yd[0] + z[0]
+        a1 = float(reference_controller(cfg, [x1, 0.0, 0.0], yd, W1, W2)["alpha1"])
+        x2 = a1 + z[1]
+        a2 = float(reference_controller(cfg, [x1, x2, 0.0], yd, W1, W2)["alpha2"])
+        x = np.array([x1, x2, a2 + z[2]])
+        if np.all(np.abs(x) < kc):
+            return x, {f"z{i + 1}(0)/kb{i + 1}": float(z[i] / kb[i]) for i in range(3)}
+    raise RuntimeError("no initial state inside both the barriers and the state bounds")
+
+
+def draw(cfg: config.Config, kind: str, rng, n: int, spread: Spread = Spread()):
+    """The run's perturbed plant vector, x0, u_max, noise (n, 3) or None, hold (n,) or None,
+    and a record of what was drawn."""
+    if kind not in KINDS:
+        raise ValueError(f"kind = {kind!r}: must be one of {', '.join(KINDS)}")
+    plant, x0, u_max = cfg.plant, np.asarray(cfg.initial.x, float), cfg.controller.u_max
+    noise = hold = None
+    drawn: dict[str, float] = {}
+    every = kind == "combined"
+    if every or kind == "plant mismatch":
+        m = spread.mismatch
+        f = {n_: rng.uniform(1 - m, 1 + m) for n_ in ("J", "B", "beta_e", "kt")}
+        f["Ct"] = float(np.exp(rng.uniform(-math.log(5), math.log(5))))
+        plant = dataclasses.replace(plant, **{k: getattr(plant, k) * v for k, v in f.items()})
+        drawn |= {f"{k} factor": float(v) for k, v in f.items()}
+    if every or kind == "friction and leakage":
+        fr, s = plant.friction, spread.friction
+        fc, fs = fr.coulomb * rng.uniform(1 - s, 1 + s), fr.static * rng.uniform(1 - s, 1 + s)
+        vs = fr.stribeck_velocity * float(np.exp(rng.uniform(-math.log(2), math.log(2))))
+        gamma = rng.uniform(0, spread.leakage_quadratic)
+        plant = dataclasses.replace(
+            plant,
+            friction=dataclasses.replace(fr, coulomb=fc, static=max(fs, fc), stribeck_velocity=vs),
+            leakage=dataclasses.replace(plant.leakage, quadratic=gamma),
+        )
+        drawn |= {"Fc": fc, "Fs": max(fs, fc), "vs": vs, "leak quadratic": gamma}
+    if every or kind == "disturbances":
+        d = dict(
+            torque_amplitude=rng.uniform(0, spread.torque),
+            torque_omega=rng.uniform(*spread.omega),
+            flow_amplitude=rng.uniform(0, spread.flow),
+            flow_omega=rng.uniform(*spread.omega),
+        )
+        plant = dataclasses.replace(plant, disturbance=dataclasses.replace(plant.disturbance, **d))
+        drawn |= {k: float(v) for k, v in d.items()}
+    if every or kind == "sensor noise":
+        sd = rng.uniform(0, 1, 3) * np.asarray(spread.noise)
+        noise = rng.normal(0.0, 1.0, (n, 3)) * sd
+        drawn |= {f"noise sd x{i + 1}": float(sd[i]) for i in range(3)}
+    if every or kind == "valve limit":
+        u_max = float(rng.uniform(*spread.u_max))
+        drawn["u_max"] = u_max
+    if every or kind == "timing jitter":
+        j = rng.uniform(0, spread.jitter)
+        hold = cfg.controller.Ts * (1 + rng.uniform(-j, j, n))
+        drawn["jitter"] = float(j)
+    if every or kind == "initial conditions":
+        x0, z0 = _initial_state(cfg, rng, spread)
+        drawn |= z0
+    return param_values(plant), x0, u_max, noise, hold, drawn
+
+
+def _scenario(task: Task):
+    cfg = _config(task.config)
+    n = int(round(task.duration / cfg.controller.Ts))
+    rng = np.random.default_rng([task.seed, task.index])
+    pp, x0, u_max, noise, hold, drawn = draw(cfg, task.kind, rng, n, task.spread)
+    run_cfg = report.with_controller(cfg, u_max=u_max)
+    return cfg, run_cfg, pp, x0, noise, hold, drawn
+
+
+def trajectory(task: Task) -> simulate.Trajectory:
+    """The run's closed loop in full (for plots and a rerun of one case)."""
+    _, run_cfg, pp, x0, noise, hold, _ = _scenario(task)
+    ffi, lib = _lib(task.generated, task.cache)
+    return simulate.closed_loop(
+        ffi, lib, run_cfg, duration=task.duration, x0=x0, plant=pp, noise=noise, hold=hold
+    )
+
+
+def run_one(task: Task) -> RunResult:
+    """One run: draw, simulate in C, judge. Runs in a worker process (or a Dask worker)."""
+    cfg, run_cfg, pp, x0, noise, hold, drawn = _scenario(task)
+    ffi, lib = _lib(task.generated, task.cache)
+    tr = simulate.closed_loop(
+        ffi, lib, run_cfg, duration=task.duration, x0=x0, plant=pp, noise=noise, hold=hold
+    )
+    held, _ = report.constraints_held(cfg, tr)
+    with np.errstate(invalid="ignore"):
+        rx, rz = tr.ratios(cfg.kc, cfg.controller.kb)
+    ratios = np.concatenate([rx, rz])
+    # the margin of the bounds themselves, also for a run that faulted (then held is False)
+    margin = 1 - float(np.nanmax(ratios)) if not np.all(np.isnan(ratios)) else -math.inf
+    names = simulate.status_names(lib)
+    codes, counts = np.unique(tr.status, return_counts=True)
+    late = tr.t > SETTLE
+    z1 = tr.z[late, 0] if late.any() else tr.z[:, 0]
+    bad = np.nonzero(tr.status < 0)[0]
+    return RunResult(
+        index=task.index,
+        seed=task.seed,
+        kind=task.kind,
+        held=bool(held),
+        margin=float(margin),
+        ratios_x=tuple(float(v) for v in rx),
+        ratios_z=tuple(float(v) for v in rz),
+        tracking_max=float(np.abs(z1).max()),
+        tracking_rms=float(np.sqrt(np.mean(z1**2))),
+        statuses={
+            names.get(int(c), str(int(c))): int(k) for c, k in zip(codes, counts, strict=True)
+        },
+        first_fault=float(tr.t[bad[0]]) if len(bad) else None,
+        drawn=drawn,
+    )
+
+
+def tasks(
+    runs: int, seed: int, duration: float, cfg_path: Path, generated: Path, cache: Path
+) -> list[Task]:
+    """The campaign's runs: kinds in turn, each run seeded by (seed, index)."""
+    return [
+        Task(i, seed, KINDS[i % len(KINDS)], duration, str(cfg_path), str(generated), str(cache))
+        for i in range(runs)
+    ]
+
+
+def run_campaign(task_list: list[Task], executor: cf.Executor, progress=None) -> list[RunResult]:
+    """Every task through ``executor`` (anything with ``submit``: a ProcessPoolExecutor, or a
+    Dask ``Client.get_executor()``); results in index order."""
+    futures = [executor.submit(run_one, t) for t in task_list]
+    results, t0 = [], time.perf_counter()
+    for k, fut in enumerate(cf.as_completed(futures), 1):
+        results.append(fut.result())
+        if progress is not None:
+            progress(k, len(futures), results, time.perf_counter() - t0)
+    return sorted(results, key=lambda r: r.index)
+
+
+def _progress(k: int, n: int, results: list[RunResult], elapsed: float) -> None:
+    tty = sys.stderr.isatty()
+    if k == n or k % max(1, n // (50 if tty else 10)) == 0:
+        held = sum(r.held for r in results) / len(results)
+        eta = elapsed / k * (n - k)
+        print(
+            f"{chr(13) if tty else ''}[campaign] {k}/{n} runs, {held:.1%} kept every constraint, "
+            f"{elapsed:.0f} s elapsed, ~{eta:.0f} s to go",
+            end="\n" if k == n or not tty else "",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _badness(r: RunResult) -> tuple:
+    """Sort key, worst first: a broken constraint before a kept one, then the smaller margin."""
+    return (r.held, r.margin)
+
+
+def summary(results: list[RunResult]) -> list[dict]:
+    rows = []
+    for kind in KINDS:
+        rs = [r for r in results if r.kind == kind]
+        if not rs:
+            continue
+        worst = min(rs, key=_badness)
+        statuses: dict[str, int] = {}
+        for r in rs:
+            for name, count in r.statuses.items():
+                statuses[name] = statuses.get(name, 0) + count
+        rows.append(
+            dict(
+                kind=kind,
+                runs=len(rs),
+                held=sum(r.held for r in rs) / len(rs),
+                worst_margin=worst.margin,
+                worst_index=worst.index,
+                median_margin=float(np.median([r.margin for r in rs])),
+                tracking_max=float(np.median([r.tracking_max for r in rs])),
+                statuses=statuses,
+            )
+        )
+    return rows
+
+
+def _figures(results: list[RunResult], worst: RunResult, tr, cfg) -> dict[str, bytes]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = {}
+    fig, ax = plt.subplots(figsize=(8, 4), dpi=110)
+    for i, kind in enumerate(KINDS):
+        m = [r.margin for r in results if r.kind == kind]
+        if m:
+            ax.plot(np.full(len(m), i) + np.linspace(-0.3, 0.3, len(m)), m, ".", ms=3)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(range(len(KINDS)), [k.replace(" ", "\n") for k in KINDS], fontsize=7)
+    ax.set_ylabel("constraint margin 1 - max ratio")
+    ax.set_title("Every run: margin to the nearest bound (below 0: a bound broke)")
+    fig.tight_layout()
+    out["campaign_margins.png"] = _png(fig)
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), dpi=110, sharex=True)
+    for i in range(3):
+        axes[0].plot(tr.t, np.abs(tr.x[:, i]) / cfg.kc[i], lw=0.8, label=f"|x{i + 1}|/kc{i + 1}")
+        axes[1].plot(tr.t, np.abs(tr.z[:, i]) / cfg.controller.kb[i], lw=0.8,
+                     label=f"|z{i + 1}|/kb{i + 1}")  # fmt: skip
+    for ax in axes:
+        ax.axhline(1, color="k", lw=0.8)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title(f"Worst run: #{worst.index} ({worst.kind}), margin {worst.margin:.3f}")
+    fig.tight_layout()
+    out["campaign_worst.png"] = _png(fig)
+    return out
+
+
+def _png(fig) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def markdown(results, rows, wall: float, workers: str, duration: float, seed: int) -> str:
+    total = sum(r.held for r in results) / len(results)
+    lines = [
+        "# Monte Carlo robustness campaign",
+        "",
+        f"Written by `make campaign` (`python -m verify.campaign --runs {len(results)} "
+        f"--seed {seed}`): {len(results)} runs of {duration:g} s, the generated C controller "
+        f"(nominal parameters) in the C closed loop, on {workers}; wall time {wall:.0f} s "
+        f"({platform.machine()}, {os.cpu_count()} cores). Each run draws one kind of "
+        "uncertainty (see `verify/campaign.py`, `Spread`); *combined* draws all at once.",
+        "",
+        f"**{total:.1%} of all runs kept every constraint** (|x_i| < kc_i over every RK4 step, "
+        "|z_i| < kb_i, no fault status).",
+        "",
+        "Margin: 1 - the largest of max|x_i|/kc_i and max|z_i|/kb_i over the run (a fault "
+        "stops the controller, u = 0 V, so a faulted run's later samples count too).",
+        "",
+        "| uncertainty | runs | kept every constraint | worst margin (run) | median margin | "
+        "median max abs(z1) after 1 s [deg] | statuses seen (samples) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        st = ", ".join(f"{k} {v}" for k, v in sorted(row["statuses"].items()))
+        lines.append(
+            f"| {row['kind']} | {row['runs']} | {row['held']:.1%} | "
+            f"{row['worst_margin']:.3f} (#{row['worst_index']}) | {row['median_margin']:.3f} | "
+            f"{np.degrees(row['tracking_max']):.3g} | {st} |"
+        )
+    lines += ["", "## Worst runs", "", "| run | uncertainty | margin | first fault [s] | drawn | "
+              "rerun alone |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in sorted(results, key=_badness)[:10]:
+        drawn = ", ".join(f"{k} {v:.3g}" for k, v in r.drawn.items())
+        ff = "-" if r.first_fault is None else f"{r.first_fault:.4g}"
+        lines.append(f"| {r.index} | {r.kind} | {r.margin:.3f} | {ff} | {drawn} | "
+                     f"`{r.command()}` |")  # fmt: skip
+    lines += [
+        "",
+        "![margins](figures/campaign_margins.png)",
+        "",
+        "![worst run](figures/campaign_worst.png)",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m verify.campaign", description=__doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
+    ap.add_argument("--runs", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--duration", type=float, default=None, help="s per run (default: config)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count(), help="local processes")
+    ap.add_argument("--scheduler", default=None, help="Dask scheduler address (distributed)")
+    ap.add_argument("--only", type=int, nargs="*", default=None, help="rerun these runs alone")
+    ap.add_argument("--generated", type=Path, default=Path("generated"))
+    ap.add_argument("--out", type=Path, default=Path("docs/campaign.md"))
+    ap.add_argument("--data", type=Path, default=Path("build/campaign/runs.json"))
+    args = ap.parse_args(argv)
+    if args.runs < 1:
+        ap.error(f"--runs = {args.runs}: must be >= 1")
+    cfg = config.load(args.config)
+    duration = cfg.simulation.duration if args.duration is None else args.duration
+    generated = args.generated.resolve()
+    cache = host_build.default_cache()
+    host_build.build(generated, cache)  # once, before the workers load it
+    work = tasks(args.runs, args.seed, duration, args.config.resolve(), generated, cache)
+    if args.only is not None:
+        for i in args.only:
+            if not 0 <= i < len(work):
+                ap.error(f"--only {i}: run indices are 0..{len(work) - 1} for --runs {args.runs}")
+            print(json.dumps(dataclasses.asdict(run_one(work[i])), indent=1))
+        return 0
+    t0 = time.perf_counter()
+    if args.scheduler:
+        from distributed import Client
+
+        with Client(args.scheduler) as client:
+            workers = f"the Dask cluster at {args.scheduler}"
+            results = run_campaign(work, client.get_executor(), _progress)
+    else:
+        workers = f"{args.workers} local processes"
+        with cf.ProcessPoolExecutor(args.workers) as ex:
+            results = run_campaign(work, ex, _progress)
+    wall = time.perf_counter() - t0
+    rows = summary(results)
+    worst = min(results, key=_badness)
+    figs = _figures(results, worst, trajectory(work[worst.index]), cfg)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    (args.out.parent / "figures").mkdir(exist_ok=True)
+    for name, data in figs.items():
+        (args.out.parent / "figures" / name).write_bytes(data)
+    args.out.write_text(markdown(results, rows, wall, workers, duration, args.seed))
+    args.data.parent.mkdir(parents=True, exist_ok=True)
+    args.data.write_text(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
+    print(f"wrote {args.out}, {args.data}; {wall:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
