@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -87,3 +88,25 @@ def test_summary_and_report(pooled, tmp_path):
         assert row["worst_margin"] == min(r.margin for r in rs if r.held == min(x.held for x in rs))
     text = campaign.markdown(pooled, rows, 1.0, "2 local processes", DURATION, 7)
     assert "python -m verify.campaign --seed 7 --only" in text
+
+
+def test_the_command_writes_the_report_and_reruns_one_case(tmp_path, capsys):
+    out, data = tmp_path / "campaign.md", tmp_path / "runs.json"
+    args = ["--runs", "8", "--duration", "0.2", "--seed", "3", "--out", str(out),
+            "--data", str(data), "--workers", "2", "--config", str(CONFIG),
+            "--generated", str(REPO / "generated")]  # fmt: skip
+    assert campaign.main(args) == 0
+    assert (tmp_path / "figures" / "campaign_margins.png").stat().st_size > 1000
+    runs = json.loads(data.read_text())
+    assert [r["index"] for r in runs] == list(range(8))
+    assert "[campaign] 8/8 runs" in capsys.readouterr().err  # progress was shown
+    assert campaign.main([*args, "--only", "5"]) == 0
+    assert json.loads(capsys.readouterr().out) == runs[5]
+
+
+def test_bad_arguments_are_refused(tmp_path):
+    with pytest.raises(SystemExit) as e:
+        campaign.main(["--runs", "0", "--out", str(tmp_path / "c.md")])
+    assert e.value.code == 2
+    with pytest.raises(SystemExit):
+        campaign.main(["--runs", "4", "--only", "9", "--out", str(tmp_path / "c.md")])

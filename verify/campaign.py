@@ -94,6 +94,7 @@ class RunResult:
     tracking_rms: float  # RMS of z1 after SETTLE [rad]
     statuses: dict[str, int]  # status name -> samples
     first_fault: float | None  # t [s] of the first error status
+    first_status: str | None  # its name (ERR_BARRIER, ERR_STATE, ...)
     drawn: dict[str, float]  # what this run changed
 
     def command(self) -> str:
@@ -212,17 +213,21 @@ def run_one(task: Task) -> RunResult:
     tr = simulate.closed_loop(
         ffi, lib, run_cfg, duration=task.duration, x0=x0, plant=pp, noise=noise, hold=hold
     )
-    held, _ = report.constraints_held(cfg, tr)
-    with np.errstate(invalid="ignore"):
+    held, margin = report.constraints_held(cfg, tr)
+    bad = np.nonzero(tr.status < 0)[0]
+    if len(bad):
+        # judged up to the first fault: after it the controller puts out 0 V and a real drive
+        # would be stopped, so what the uncontrolled plant does next says nothing of the law
+        upto = bad[0] + 1
+        rx = np.abs(tr.x[:upto]).max(axis=0) / np.asarray(cfg.kc)
+        rz = np.abs(tr.z[:upto]).max(axis=0) / np.asarray(cfg.controller.kb)
+        margin = float(1 - max(rx.max(), rz.max()))
+    else:
         rx, rz = tr.ratios(cfg.kc, cfg.controller.kb)
-    ratios = np.concatenate([rx, rz])
-    # the margin of the bounds themselves, also for a run that faulted (then held is False)
-    margin = 1 - float(np.nanmax(ratios)) if not np.all(np.isnan(ratios)) else -math.inf
     names = simulate.status_names(lib)
     codes, counts = np.unique(tr.status, return_counts=True)
     late = tr.t > SETTLE
     z1 = tr.z[late, 0] if late.any() else tr.z[:, 0]
-    bad = np.nonzero(tr.status < 0)[0]
     return RunResult(
         index=task.index,
         seed=task.seed,
@@ -237,6 +242,7 @@ def run_one(task: Task) -> RunResult:
             names.get(int(c), str(int(c))): int(k) for c, k in zip(codes, counts, strict=True)
         },
         first_fault=float(tr.t[bad[0]]) if len(bad) else None,
+        first_status=names.get(int(tr.status[bad[0]])) if len(bad) else None,
         drawn=drawn,
     )
 
@@ -328,15 +334,24 @@ def _figures(results: list[RunResult], worst: RunResult, tr, cfg) -> dict[str, b
     out["campaign_margins.png"] = _png(fig)
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), dpi=110, sharex=True)
+    # a fault happens in the first milliseconds: show those, not the whole run
+    end = tr.t[-1] if worst.first_fault is None else max(0.02, 5 * worst.first_fault)
+    keep = tr.t <= end
     for i in range(3):
-        axes[0].plot(tr.t, np.abs(tr.x[:, i]) / cfg.kc[i], lw=0.8, label=f"|x{i + 1}|/kc{i + 1}")
-        axes[1].plot(tr.t, np.abs(tr.z[:, i]) / cfg.controller.kb[i], lw=0.8,
+        axes[0].plot(tr.t[keep], np.abs(tr.x[keep, i]) / cfg.kc[i], lw=0.8,
+                     label=f"|x{i + 1}|/kc{i + 1}")  # fmt: skip
+        axes[1].plot(tr.t[keep], np.abs(tr.z[keep, i]) / cfg.controller.kb[i], lw=0.8,
                      label=f"|z{i + 1}|/kb{i + 1}")  # fmt: skip
     for ax in axes:
         ax.axhline(1, color="k", lw=0.8)
         ax.legend(fontsize=7, loc="upper right")
     axes[1].set_xlabel("t [s]")
-    axes[0].set_title(f"Worst run: #{worst.index} ({worst.kind}), margin {worst.margin:.3f}")
+    fault = (
+        ""
+        if worst.first_fault is None
+        else (f", {worst.first_status} at {worst.first_fault * 1e3:.2g} ms")
+    )
+    axes[0].set_title(f"Worst run: #{worst.index} ({worst.kind}), margin {worst.margin:.3f}{fault}")
     fig.tight_layout()
     out["campaign_worst.png"] = _png(fig)
     return out
@@ -365,8 +380,9 @@ def markdown(results, rows, wall: float, workers: str, duration: float, seed: in
         f"**{total:.1%} of all runs kept every constraint** (|x_i| < kc_i over every RK4 step, "
         "|z_i| < kb_i, no fault status).",
         "",
-        "Margin: 1 - the largest of max|x_i|/kc_i and max|z_i|/kb_i over the run (a fault "
-        "stops the controller, u = 0 V, so a faulted run's later samples count too).",
+        "Margin: 1 - the largest of max|x_i|/kc_i and max|z_i|/kb_i over the run (over every "
+        "RK4 step), or, for a run with a fault status, over the samples up to the first fault "
+        "(after it the controller puts out 0 V: a real drive would stop there).",
         "",
         "| uncertainty | runs | kept every constraint | worst margin (run) | median margin | "
         "median max abs(z1) after 1 s [deg] | statuses seen (samples) |",
@@ -379,11 +395,16 @@ def markdown(results, rows, wall: float, workers: str, duration: float, seed: in
             f"{row['worst_margin']:.3f} (#{row['worst_index']}) | {row['median_margin']:.3f} | "
             f"{np.degrees(row['tracking_max']):.3g} | {st} |"
         )
-    lines += ["", "## Worst runs", "", "| run | uncertainty | margin | first fault [s] | drawn | "
-              "rerun alone |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "## Worst runs",
+        "",
+        "| run | uncertainty | margin | first fault, t [s] | drawn | rerun alone |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in sorted(results, key=_badness)[:10]:
         drawn = ", ".join(f"{k} {v:.3g}" for k, v in r.drawn.items())
-        ff = "-" if r.first_fault is None else f"{r.first_fault:.4g}"
+        ff = "-" if r.first_fault is None else f"{r.first_status} at {r.first_fault:.4g}"
         lines.append(f"| {r.index} | {r.kind} | {r.margin:.3f} | {ff} | {drawn} | "
                      f"`{r.command()}` |")  # fmt: skip
     lines += [

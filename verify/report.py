@@ -72,14 +72,16 @@ def with_plant_step(cfg: Config) -> Config:
 
 
 def constraints_held(cfg: Config, tr: simulate.Trajectory) -> tuple[bool, float]:
-    """(every bound held and no fault, smallest margin 1 - ratio over x and z)."""
+    """(every bound held and no fault, smallest margin 1 - ratio over x and z).
+
+    The margin is that of the bounds themselves, also for a run with a fault status (after
+    which the controller puts out 0 V, and those samples count too); -inf if a state diverged.
+    """
     with np.errstate(invalid="ignore"):
         rx, rz = tr.ratios(cfg.kc, cfg.controller.kb)
     ratios = np.concatenate([rx, rz])
-    if tr.faults or not np.all(np.isfinite(ratios)):
-        return False, -math.inf
-    margin = float(1 - ratios.max())
-    return margin > 0, margin
+    margin = -math.inf if np.all(np.isnan(ratios)) else float(1 - np.nanmax(ratios))
+    return bool(tr.faults == 0 and margin > 0), margin
 
 
 # Sample times swept by the sample-rate analysis, ascending [s].
