@@ -36,7 +36,8 @@ def test_a_bounded_fuzzing_run_finds_nothing(tools, build, tmp_path):
 @pytest.mark.parametrize("build", list(BUILDS))
 def test_the_committed_corpus_covers_the_runtime(tools, build, tmp_path):
     cov = fuzz.coverage(GENERATED, build, fuzz.CORPUS / build, tmp_path)
-    # what stays uncovered is the NULL-pointer guards the target never exercises
+    # what stays uncovered: the NULL-pointer guards and reset of an uninitialised instance,
+    # which the target never exercises (tests/test_faults.py does)
     assert cov["functions"] == 100.0
     assert cov["lines"] > 95.0 and cov["branches"] > 85.0, cov
 
