@@ -15,7 +15,7 @@ help:
 	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU, write docs/firmware.md"
 	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each)"
 	@echo "make campaign         Monte Carlo robustness (CAMPAIGN_RUNS=1000), writes docs/campaign.md"
-	@echo "make bench            print wall-time figures (no assertions)"
+	@echo "make bench            benchmarks against CasADi, SymPy C, numpy, scipy: docs/benchmarks.md"
 	@echo "make inspect          print alpha2 and Xi (NAMES=... FORMAT=text|latex|c), write"
 	@echo "                      docs/derivation.md and docs/paper-check.md"
 	@echo "make lint             ruff"

@@ -23,7 +23,7 @@ import cffi
 CSRC = Path(__file__).with_name("csrc")
 HEADERS = ("ehs_ctrl.h", "ehs_ctrl_f32.h", "ehs_ctrl_quad.h", "ehs_plant.h", "ehs_lyapunov.h")
 SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c", "ehs_lyapunov.c")
-OWN = ("ehs_sim", "ehs_lyap_batch")  # verify/csrc: the simulator and the certificate batch
+OWN = ("ehs_sim", "ehs_lyap_batch", "ehs_bench")  # verify/csrc: simulator, certificate, timing loop
 CFLAGS = ("-std=c99", "-O2")
 # EHS_SANITIZE=address,undefined builds the extension under those sanitizers (tests/
 # test_sanitizers.py runs the C-heavy tests so, with the runtime preloaded into Python).
