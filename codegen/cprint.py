@@ -64,7 +64,32 @@ _UNARY_CALL = {
 _BINARY_CALL = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax"}
 
 
-def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str:
+def _divisor_uses(f: ca.Function) -> dict[tuple[int, int], int]:
+    """How often each value divides, in CasADi's instruction list: {(register, instruction that
+    wrote it): uses as the divisor of OP_DIV or the argument of OP_INV}. Registers are reused,
+    so a value is named by the register and the instruction that last wrote it."""
+    written: dict[int, int] = {}
+    uses: dict[tuple[int, int], int] = {}
+    for k in range(f.n_instructions()):
+        op, a, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op in (ca.OP_DIV, ca.OP_INV):
+            reg = a[1] if op == ca.OP_DIV else a[0]
+            key = (reg, written.get(reg, -1))
+            uses[key] = uses.get(key, 0) + 1
+        if op != ca.OP_OUTPUT:
+            written[o[0]] = k
+    return uses
+
+
+def shared_divisors(f: ca.Function) -> set[tuple[int, int]]:
+    """The values that divide more than once: each gets one reciprocal, and its divisions
+    become multiplications (see :func:`print_function`)."""
+    return {key for key, n in _divisor_uses(f).items() if n > 1}
+
+
+def print_function(
+    f: ca.Function, name: str, real: RealType, ctype: str, share_reciprocals: bool = False
+) -> str:
     """C source of ``static void name(const ctype *in0, ..., ctype *out0, ...)``.
 
     Parameters
@@ -77,6 +102,11 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
         The literal and math-call spelling, ``DOUBLE`` or ``FLOAT``.
     ctype : str
         The C type name to declare (a typedef of ``real.name``).
+    share_reciprocals : bool
+        For a value that divides more than once, print ``r = 1 / d`` once and multiply by r
+        (a division costs 10-20 times a multiplication on an FPU: 14 cycles against 1 on a
+        Cortex-M4F). CasADi's own graph cannot hold this form: its SX simplifier turns
+        ``a * (1 / d)`` back into ``a / d``. It changes the rounding of those terms by an ulp.
     """
     if not f.is_a("SXFunction"):
         raise ValueError(f"{f.name()}: only SX Functions can be printed")
@@ -95,6 +125,20 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
     used: set[int] = set()
     read: set[int] = set()
     zero, one = real.literal(0.0), real.literal(1.0)
+    shared = shared_divisors(f) if share_reciprocals else set()
+    written: dict[int, int] = {}
+    reciprocal: dict[tuple[int, int], str] = {}
+
+    def reciprocal_of(reg: int) -> str | None:
+        """The name holding 1 / w<reg> if that value is shared, printing it on first use."""
+        key = (reg, written.get(reg, -1))
+        if key not in shared:
+            return None
+        if key not in reciprocal:
+            reciprocal[key] = f"r{len(reciprocal)}"
+            lines.append(f"  {reciprocal[key]} = {one} / w{reg};")
+        return reciprocal[key]
+
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         a = f.instruction_input(k)
@@ -116,6 +160,10 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
             rhs = f"(({w[0]} != {zero}) {_LOGICAL[op]} ({w[1]} != {zero})) ? {one} : {zero}"
         elif op in _COMPARE:  # a real 1 or 0, without converting C's int result (MISRA 10.5)
             rhs = f"({w[0]} {_COMPARE[op]} {w[1]}) ? {one} : {zero}"
+        elif op == ca.OP_DIV and (rec := reciprocal_of(a[1])) is not None:
+            rhs = f"{w[0]} * {rec}"
+        elif op == ca.OP_INV and (rec := reciprocal_of(a[0])) is not None:
+            rhs = rec
         elif op in _BINARY:
             rhs = f"{w[0]} {_BINARY[op]} {w[1]}"
         elif op == ca.OP_NEG:
@@ -139,9 +187,11 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
         else:
             raise ValueError(f"{f.name()}: CasADi operation {op} has no C printing rule")
         lines.append(f"  {r} = {rhs};")
+        written[o[0]] = k
     params = [f"const {ctype} *{n}" for n in ins] + [f"{ctype} *{n}" for n in outs]
     sig = f"static void {name}({', '.join(params)})"
     body = [f"  {ctype} w{i};" for i in sorted(used)]  # one per declaration (MISRA 12.3)
+    body += [f"  {ctype} {n};" for n in reciprocal.values()]
     body += [
         f"  (void){n};  /* does not enter this function */"
         for i, n in enumerate(ins)
@@ -150,8 +200,10 @@ def print_function(f: ca.Function, name: str, real: RealType, ctype: str) -> str
     return "\n".join([sig, "{", *body, *lines, "}"]) + "\n"
 
 
-def operation_counts(f: ca.Function) -> dict[str, int]:
-    """How many of each CasADi operation the printed kernel performs (for benchmarks/docs)."""
+def operation_counts(f: ca.Function, share_reciprocals: bool = False) -> dict[str, int]:
+    """How many of each CasADi operation the printed kernel performs (for benchmarks/docs),
+    with ``share_reciprocals`` as :func:`print_function` was given it: a shared divisor then
+    costs one ``inv`` and each of its divisions a ``mul``."""
     names = {v: k[3:].lower() for k, v in vars(ca).items() if k.startswith("OP_")}
     counts: dict[str, int] = {}
     for k in range(f.n_instructions()):
@@ -159,4 +211,20 @@ def operation_counts(f: ca.Function) -> dict[str, int]:
         if op in ("input", "output", "const", "assign"):
             continue
         counts[op] = counts.get(op, 0) + 1
-    return dict(sorted(counts.items()))
+    if share_reciprocals:
+        uses = _divisor_uses(f)
+        divs = {k: 0 for k in uses}
+        written: dict[int, int] = {}
+        for k in range(f.n_instructions()):
+            op, a, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+            if op == ca.OP_DIV:
+                key = (a[1], written.get(a[1], -1))
+                divs[key] += 1
+            if op != ca.OP_OUTPUT:
+                written[o[0]] = k
+        for key in shared_divisors(f):
+            invs = uses[key] - divs[key]  # the OP_INV uses of this value: now a plain copy
+            counts["div"] = counts.get("div", 0) - divs[key]
+            counts["mul"] = counts.get("mul", 0) + divs[key]
+            counts["inv"] = counts.get("inv", 0) - invs + 1
+    return dict(sorted((k, v) for k, v in counts.items() if v))

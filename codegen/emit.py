@@ -92,13 +92,18 @@ def _render(name: str, **values: object) -> str:
     return Template((TEMPLATES / name).read_text()).substitute(**values)
 
 
+def kernel_function(cfg: Config, barrier: str | None = None, form: Form = DERIVED) -> ca.Function:
+    """The CasADi Function the controller kernel is printed from: the derivation's law with
+    the subexpressions it built twice merged (e.g. S1 inside alpha2 and in its partials)."""
+    f = derive(cfg, barrier, form).function()
+    return ca.Function(f.name(), f.sx_in(), ca.cse(f.call(f.sx_in())), f.name_in(), f.name_out())
+
+
 def _law_kernel(cfg: Config, build: Build, form: Form) -> str:
-    law = derive(cfg, build.barrier, form)
-    f = law.function()
-    # Merge subexpressions that the derivation built twice (e.g. S1 inside alpha2 and its
-    # partials), then print the arithmetic.
-    f = ca.Function(f.name(), f.sx_in(), ca.cse(f.call(f.sx_in())), f.name_in(), f.name_out())
-    return print_function(f, f"{build.prefix}kernel_law", build.real, f"{build.prefix}real")
+    f = kernel_function(cfg, build.barrier, form)
+    return print_function(
+        f, f"{build.prefix}kernel_law", build.real, f"{build.prefix}real", share_reciprocals=True
+    )
 
 
 def _field_literal(real: RealType, field: str, v: float) -> str:

@@ -1,8 +1,12 @@
-"""The C printer: literals round-trip, unknown operations are refused."""
+"""The C printer: literals round-trip, unknown operations are refused, shared reciprocals."""
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
+
 import casadi as ca
+import cffi
 import numpy as np
 import pytest
 
@@ -42,3 +46,39 @@ def test_unknown_operation_is_refused():
     f = ca.Function("f", [x], [ca.atan2(x, 2.0)], ["x"], ["y"])
     with pytest.raises(ValueError, match="no C printing rule"):
         print_function(f, "f", DOUBLE, "double")
+
+
+def _compile_and_call(tmp_path, source: str, n_out: int, args) -> list[float]:
+    """Compile a printed ``static void f(const double *x, double *y)`` and call it once."""
+    ffi = cffi.FFI()
+    ffi.cdef("void call(const double *x, double *y);")
+    ffi.set_source(f"_cprint_{tmp_path.name}", source + "\nvoid call(const double *x, double *y)"
+                   " { f(x, y); }\n", extra_compile_args=["-std=c99", "-O2"])  # fmt: skip
+    so = ffi.compile(tmpdir=str(tmp_path), verbose=False)
+    name = f"_cprint_{tmp_path.name}"
+    spec = importlib.util.spec_from_file_location(
+        name, so, loader=importlib.machinery.ExtensionFileLoader(name, so)
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    x, y = mod.ffi.new("double[]", list(args)), mod.ffi.new("double[]", n_out)
+    mod.lib.call(x, y)
+    return list(y)
+
+
+def test_shared_reciprocals_turn_repeated_divisions_into_multiplications(tmp_path):
+    x = ca.SX.sym("x", 4)
+    d = x[3] * x[3] + 1.0  # divides three times; x[2] divides once
+    f = ca.Function("f", [x], [ca.vertcat(x[0] / d, x[1] / d / d, 1.0 / d, x[0] / x[2])],
+                    ["x"], ["y"])  # fmt: skip
+    plain = print_function(f, "f", DOUBLE, "double")
+    shared = print_function(f, "f", DOUBLE, "double", share_reciprocals=True)
+    assert plain.count(" / ") == 5 and shared.count(" / ") == 2  # 1/d once, x0/x2 untouched
+    args = [0.3, -1.7, 2.5, 0.8]
+    expected = [float(v) for v in np.asarray(f(args)).ravel()]
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    got_plain = _compile_and_call(tmp_path / "a", plain, 4, args)
+    got_shared = _compile_and_call(tmp_path / "b", shared, 4, args)
+    assert got_plain == expected  # the instruction list as CasADi runs it
+    np.testing.assert_allclose(got_shared, expected, rtol=4e-16)  # an ulp per shared division

@@ -35,8 +35,8 @@ import scipy
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from codegen import config
-from codegen.backstepping import derive, kernel_params
+from codegen import config, emit
+from codegen.backstepping import kernel_params
 from codegen.cprint import operation_counts
 from codegen.plant import Model, param_values
 from verify import build, native, reference, simulate, sympy_c
@@ -138,7 +138,7 @@ def step_rows(cfg, ffi, lib, rows: np.ndarray, repeats: int) -> list[Row]:
                    _median(per_step, repeats) / m))  # fmt: skip
 
     # the CasADi Function the C was printed from, called from Python, weights updated in numpy
-    f = derive(cfg).function()
+    f = emit.kernel_function(cfg)
     k = np.asarray(kernel_params(cfg))
     few = rows[: m // 4]
     Ts = cfg.controller.Ts
@@ -226,7 +226,7 @@ def callgrind_rows(cfg, ffi, lib, rows: np.ndarray) -> dict[str, float]:
 
 def operation_table(cfg) -> list[tuple[str, int, int, int]]:
     """(operation, ours, SymPy's C, the least the law needs) per kind of operation."""
-    ours = operation_counts(derive(cfg).function())
+    ours = operation_counts(emit.kernel_function(cfg), share_reciprocals=True)
     src = sympy_c.source(cfg)
     body = src[src.index("{") + 1 : src.index("long sympy_bench_step")]  # the law's statements
     body = re.sub(r"/\*.*?\*/", "", body)  # without its comment
@@ -257,7 +257,7 @@ def loop_rows(cfg, ffi, lib, repeats: int) -> list[Row]:
     short = 0.02  # s of simulated time for the Python-stepped peers (200 samples)
     Ts, sub = cfg.controller.Ts, cfg.simulation.substeps
     n = int(round(short / Ts))
-    law, rhs = derive(cfg).function(), Model().rhs()
+    law, rhs = emit.kernel_function(cfg), Model().rhs()
     k, pp = np.asarray(kernel_params(cfg)), np.asarray(param_values(cfg.plant))
     umax = cfg.controller.u_max
 
@@ -365,8 +365,9 @@ def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int) -> str
         )
     lines += [
         "",
-        "Operations per law evaluation: our printed kernel (CasADi's CSE'd instruction list, "
-        "`codegen.cprint.operation_counts`), the SymPy-generated C (counted in its source), and "
+        "Operations per law evaluation: our printed kernel (CasADi's CSE'd instruction list "
+        "with shared reciprocals, `codegen.cprint.operation_counts`), the SymPy-generated C "
+        "(counted in its source), and "
         "the least the law needs where that is clear (one exp per Gaussian node, one sqrt in "
         "g, a division for each barrier term 1/(kb_i^2 - z_i^2) and for 1/g).",
         "",
@@ -378,10 +379,10 @@ def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int) -> str
     div = next(o for o in ops if o[0] == "division")
     lines += [
         "",
-        f"Gap to the least: exp and sqrt are at it; divisions are {div[1]} against {div[3]}: the "
+        f"Gap to the least: exp and sqrt are at it; divisions {div[1]} against {div[3]}. The "
         "derivatives of the barrier terms z/(kb^2 - z^2) divide by the same denominator more "
-        "than once (x/d, then x/d/d in CasADi's instruction list), where one reciprocal per "
-        "denominator and multiplications would do.",
+        "than once (x/d, then x/d/d); the printer computes one reciprocal per such value and "
+        "multiplies (`share_reciprocals` in `codegen/cprint.py`).",
     ]
     lines += [
         "",

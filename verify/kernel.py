@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.backstepping import derive, kernel_params
+from codegen.backstepping import kernel_params
 from codegen.config import Config
+from codegen.emit import kernel_function
 from verify import reference
 from verify.points import Points
 from verify.simulate import fill_params
@@ -54,7 +55,7 @@ def evaluate_c(ffi, lib, prefix: str, cfg: Config, pts: Points) -> dict[str, np.
 
 def evaluate_casadi(cfg: Config, pts: Points, barrier: str = "log") -> dict[str, np.ndarray]:
     """The CasADi Function the C was printed from, evaluated by CasADi (mapped over points)."""
-    f = derive(cfg, barrier).function().map(len(pts))
+    f = kernel_function(cfg, barrier).map(len(pts))
     u, z, dW1, dW2 = f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, np.asarray(kernel_params(cfg)))
     return {
         "u": np.asarray(u).ravel(),

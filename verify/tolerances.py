@@ -12,8 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 # C (double) vs the CasADi Function. The printed kernel performs CasADi's own instruction list
-# in CasADi's order, so only libm's exp/sqrt (last-bit differences) and the compiler separate
-# them; a few ulps, amplified by the cancellation in z3 = x3 - alpha2.
+# in CasADi's order, except that a value dividing more than once is inverted once and
+# multiplied (codegen.cprint, share_reciprocals: one more rounding per such term); otherwise
+# only libm's exp/sqrt (last-bit differences) and the compiler separate them. A few ulps,
+# amplified by the cancellation in z3 = x3 - alpha2 (`make verify` prints the measured value).
 C_VS_CASADI = 1e-14
 
 # C (double) vs the SymPy-derived numpy reference. Same mathematics, different formulas: the
