@@ -59,6 +59,12 @@ def check_prefix(prefix: str) -> str:
             f"prefix = {prefix!r}: must be a C identifier (letters, digits and '_', starting"
             " with a letter; a leading '_' is reserved to the C implementation)"
         )
+    taken = [p for p in ("ehs_plant", "ehs_lyapunov") if prefix == p or prefix.startswith(f"{p}_")]
+    if taken:
+        raise ValueError(
+            f"prefix = {prefix!r}: {taken[0]} names the generated plant or certificate files and"
+            " symbols; choose another"
+        )
     if len(prefix) > MAX_PREFIX:
         raise ValueError(
             f"prefix = {prefix!r}: at most {MAX_PREFIX} characters, so that every external"
@@ -295,9 +301,9 @@ def write(files: dict[str, str], out_dir: Path) -> list[Path]:
     try:
         for name, text in files.items():
             fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.")
+            staged.append((tmp, out_dir / name))  # before writing: a failed write is cleaned too
             with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
-            staged.append((tmp, out_dir / name))
     except OSError as e:
         for tmp, _ in staged:
             os.unlink(tmp)

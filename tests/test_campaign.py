@@ -87,7 +87,7 @@ def test_summary_and_report(pooled, tmp_path):
         assert row["held"] == sum(r.held for r in rs) / len(rs)
         assert row["worst_margin"] == min(r.margin for r in rs if r.held == min(x.held for x in rs))
     text = campaign.markdown(pooled, rows, 1.0, "2 local processes", DURATION, 7)
-    assert "python -m verify.campaign --seed 7 --only" in text
+    assert f"python -m verify.campaign --seed 7 --runs {RUNS} --duration {DURATION:g}" in text
 
 
 def test_the_command_writes_the_report_and_reruns_one_case(tmp_path, capsys):

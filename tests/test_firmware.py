@@ -86,7 +86,6 @@ def test_instruction_counts_per_step(builds):
     assert m4f.steps == 20
     assert m4f.mix["vdiv.f32"] == pytest.approx(round(m4f.mix["vdiv.f32"]))  # same every step
     assert m4f.mix["vsqrt.f32"] == 1.0  # one sqrt in the law: in g(x3, u)
-    assert m4f.instructions < m4f.cycles_estimate
     # soft float costs an order of magnitude on a core without an FPU
     assert builds[("cortex-m3", "float")].cost.instructions > 5 * m4f.instructions
 

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from conftest import REPO, require_tool
+from conftest import IN_CI, REPO, require_tool
 from verify.build import SANITIZE_ENV
 
 SANITIZED_TESTS = ("test_faults.py", "test_kernel.py", "test_closed_loop.py", "test_lyapunov.py")
@@ -25,7 +25,8 @@ def _sanitized_env(cache) -> dict[str, str]:
         path = subprocess.run([gcc, f"-print-file-name={name}"], capture_output=True,
                               text=True).stdout.strip()  # fmt: skip
         if not os.path.isabs(path):
-            pytest.fail(f"gcc has no {name} (install libgcc-12-dev / the sanitizer runtimes)")
+            message = f"gcc has no {name} (the sanitizer runtimes; .ci/run's gcc brings them)"
+            pytest.fail(message) if IN_CI else pytest.skip(message)
         runtimes.append(path)
     env = dict(os.environ)
     env.update(
@@ -55,23 +56,46 @@ def test_host_tests_pass_under_asan_and_ubsan(tmp_path):
     assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr, tail
 
 
-def test_the_sanitizers_catch_a_planted_out_of_bounds_write(tmp_path):
+# Each planted defect is one only its sanitizer sees: the index past an array inside the
+# instance struct stays inside the struct (UBSan's bounds check); zeroing one real too many of
+# step's local dW1 writes past a stack array through a pointer (ASan).
+PLANTED = {
+    "undefined": (
+        "for (i = 0; i < EHS_CTRL_N1; ++i) {\n        c->W1[i] = c->p.W1_0[i];",
+        "i < EHS_CTRL_N1",
+        "i <= EHS_CTRL_N1",
+        "out of bounds",
+    ),
+    "address": (
+        "    ehs_ctrl_zero(dW1, EHS_CTRL_N1);\n    ehs_ctrl_zero(dW2, EHS_CTRL_N2);\n    if (!",
+        "ehs_ctrl_zero(dW1, EHS_CTRL_N1)",
+        "ehs_ctrl_zero(dW1, EHS_CTRL_N1 + 1)",
+        "stack-buffer-overflow",
+    ),
+}
+
+
+@pytest.mark.parametrize("sanitizer", list(PLANTED))
+def test_the_sanitizers_catch_a_planted_defect(sanitizer, tmp_path):
+    where, old, new, report = PLANTED[sanitizer]
     gen = tmp_path / "generated"
     shutil.copytree(REPO / "generated", gen)
     src = gen / "ehs_ctrl.c"
     text = src.read_text()
-    loop = "for (i = 0; i < EHS_CTRL_N1; ++i) {\n        c->W1[i] = c->p.W1_0[i];"
-    assert loop in text
-    src.write_text(text.replace(loop, loop.replace("i < EHS_CTRL_N1", "i <= EHS_CTRL_N1")))
+    assert where in text
+    src.write_text(text.replace(where, where.replace(old, new)))
     script = (
         "from verify import build\n"
         f"ffi, lib = build.build({str(gen)!r}, {str(tmp_path / 'cache')!r})\n"
         "p = ffi.new('ehs_ctrl_params_t *'); lib.ehs_ctrl_params_default(p)\n"
         "c = ffi.new('ehs_ctrl_t *'); lib.ehs_ctrl_init(c, p)\n"
+        "i = ffi.new('ehs_ctrl_input_t *'); o = ffi.new('ehs_ctrl_output_t *')\n"
+        "i.x = [0.0349, 0.1745, 78.54]; i.yd = [0.0, 0.5236, 0.0, -0.5236]\n"
+        "lib.ehs_ctrl_step(c, i, o)\n"
     )
     proc = subprocess.run(
         [sys.executable, "-c", script], cwd=REPO, env=_sanitized_env(tmp_path / "cache"),
         capture_output=True, text=True,
     )  # fmt: skip
     assert proc.returncode != 0
-    assert "out of bounds" in proc.stderr, proc.stderr[-2000:]
+    assert report in proc.stderr, proc.stderr[-2000:]

@@ -59,14 +59,17 @@ def test_config_file_name_must_be_safe_in_c(name, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "prefix", ["1ctl", "my-ctl", "_ctl", "", "ctl name", "ctl*/", "abcdefghijkl", "ctl\n"]
-)
+    "prefix",
+    ["1ctl", "my-ctl", "_ctl", "", "ctl name", "ctl*/", "abcdefghijkl", "ctl\n", "ehs_plant",
+     "ehs_lyapunov_x"],
+)  # fmt: skip
 def test_prefix_must_be_a_short_c_identifier(prefix, tmp_path, capsys):
     out = tmp_path / "out"
     assert generate("--config", str(PAPER), "--out", str(out), "--prefix", prefix) == 2
     err = capsys.readouterr().err
     assert f"prefix = {prefix!r}" in err
-    assert "C identifier" in err or "31 significant characters" in err
+    assert any(rule in err for rule in ("C identifier", "31 significant characters",
+                                        "plant or certificate"))  # fmt: skip
     assert not out.exists()
 
 
@@ -119,16 +122,28 @@ def test_a_failed_write_leaves_the_previous_files_intact(tmp_path, monkeypatch, 
     # a different config, so that every file would change; the disk fills at the 4th file
     other = tmp_path / "other.toml"
     other.write_text(PAPER.read_text().replace("Ts = 1.0e-4", "Ts = 5.0e-5"))
-    real_mkstemp = emit.tempfile.mkstemp
+    real_fdopen = emit.os.fdopen
     calls = []
 
-    def failing_mkstemp(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 4:
-            raise OSError(28, "No space left on device")
-        return real_mkstemp(*args, **kwargs)
+    class FullDisk:
+        def __init__(self, fh):
+            self.fh = fh
 
-    monkeypatch.setattr(emit.tempfile, "mkstemp", failing_mkstemp)
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.fh.close()
+
+        def write(self, text):
+            raise OSError(28, "No space left on device")
+
+    def fdopen(fd, *args, **kwargs):  # the disk fills while the 4th file is written
+        calls.append(1)
+        fh = real_fdopen(fd, *args, **kwargs)
+        return FullDisk(fh) if len(calls) == 4 else fh
+
+    monkeypatch.setattr(emit.os, "fdopen", fdopen)
     assert generate("--config", str(other), "--out", str(out)) == 2
     assert "No space left on device" in capsys.readouterr().err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files either

@@ -121,7 +121,8 @@ def step_rows(cfg, ffi, lib, rows: np.ndarray, repeats: int) -> list[Row]:
         lambda: s_lib.sympy_bench_step(W, W0, s_rows, m, n_c, cfg.controller.Ts, s_sum), repeats
     )
     out.append(Row("step", "SymPy cse + C99 printer, in a C loop", t / n_c,
-                   note="kernel and weight update only: none of our checks"))  # fmt: skip
+                   note="kernel and weight update only, none of our checks; callgrind: "
+                        "the law alone"))  # fmt: skip
 
     # our C through cffi, one call per step from Python
     c = simulate.new_controller(ffi, lib, cfg)
@@ -189,7 +190,7 @@ exec(sys.argv[6])
 """
 
 
-def callgrind_rows(cfg, ffi, lib, rows: np.ndarray) -> dict[str, float]:
+def callgrind_rows(cfg, generated: Path, rows: np.ndarray) -> dict[str, float]:
     """Instructions per step of each C variant: native harnesses for ours (as `make firmware`),
     the SymPy law through its cffi module under callgrind (inclusive cost of one function)."""
     valgrind = shutil.which("valgrind")
@@ -200,7 +201,7 @@ def callgrind_rows(cfg, ffi, lib, rows: np.ndarray) -> dict[str, float]:
         work = Path(work)
         for build_name, (_, prefix, _) in BUILDS.items():
             dtype = np.float32 if build_name == "float" else np.float64
-            exe = native.build_replay(Path("generated").resolve(), work / build_name, build_name)
+            exe = native.build_replay(generated, work / build_name, build_name)
             data = np.uint32(len(rows)).tobytes() + rows.astype(dtype).tobytes()
             per[build_name] = native.callgrind_per_step(exe, data, len(rows), f"{prefix}step")
         name, so = sympy_c.compile_module(cfg)
@@ -269,7 +270,7 @@ def loop_rows(cfg, ffi, lib, repeats: int) -> list[Row]:
             t0 = i * Ts
             yd = reference.reference_signal(cfg, t0)
             u, _, dW1, dW2 = law(x, yd, W1, W2, k)
-            u = float(np.clip(float(u), -umax, umax))
+            u = float(u) if umax == 0 else float(np.clip(float(u), -umax, umax))
             W1 = W1 + Ts * np.asarray(dW1).ravel()
             W2 = W2 + Ts * np.asarray(dW2).ravel()
             for j in range(sub):
@@ -410,15 +411,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"))
+    ap.add_argument("--generated", type=Path, default=Path("generated"))
     args = ap.parse_args(argv)
     cfg = config.load(args.config)
-    ffi, lib = build.build("generated")
+    generated = args.generated.resolve()
+    ffi, lib = build.build(generated)
     print("recording the input sequence ...", file=sys.stderr, flush=True)
     rows_in = recorded(cfg, ffi, lib)
     print("controller step ...", file=sys.stderr, flush=True)
     rows = step_rows(cfg, ffi, lib, rows_in, args.repeats)
     print("callgrind ...", file=sys.stderr, flush=True)
-    instr = callgrind_rows(cfg, ffi, lib, rows_in)
+    instr = callgrind_rows(cfg, generated, rows_in)
     ops = operation_table(cfg)
     print("closed loop ...", file=sys.stderr, flush=True)
     rows += loop_rows(cfg, ffi, lib, args.repeats)

@@ -7,7 +7,8 @@ Each run draws one kind of uncertainty (or all of them at once, "combined") from
 leakage, disturbances d1 (torque) and d2 (flow), sensor noise, the valve limit, sample-time
 jitter, and initial conditions across the barrier sets (inside the state bounds). The
 controller keeps its nominal parameters throughout: it is the plant and the measurements that
-differ. Per run: every constraint held or not (state bounds over every RK4 step, barriers, no
+differ (and, for the valve-limit kind, the limit u_max that the controller clips to). Per
+run: every constraint held or not (state bounds over every RK4 step, barriers, no
 fault status), the smallest margin, tracking error, and the statuses seen.
 
 Runs are spread over a ``concurrent.futures`` executor: processes on this machine by default;
@@ -78,6 +79,7 @@ class Task:
     config: str  # path of the scenario TOML
     generated: str
     cache: str
+    runs: int  # in the campaign (so that a run's rerun command names it)
     spread: Spread = Spread()
 
 
@@ -96,9 +98,21 @@ class RunResult:
     first_fault: float | None  # t [s] of the first error status
     first_status: str | None  # its name (ERR_BARRIER, ERR_STATE, ...)
     drawn: dict[str, float]  # what this run changed
+    runs: int  # of the campaign, duration and config: what reruns it (command())
+    duration: float
+    config: str
 
     def command(self) -> str:
-        return f"python -m verify.campaign --seed {self.seed} --only {self.index}"
+        return (
+            f"python -m verify.campaign --seed {self.seed} --runs {self.runs} "
+            f"--duration {self.duration:g} --config {_shown(self.config)} --only {self.index}"
+        )
+
+
+def _shown(path: str) -> str:
+    """A path as a command line here would give it: relative to the working folder if inside."""
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
 
 
 _LIBS: dict[tuple[str, str], tuple] = {}
@@ -213,17 +227,11 @@ def run_one(task: Task) -> RunResult:
     tr = simulate.closed_loop(
         ffi, lib, run_cfg, duration=task.duration, x0=x0, plant=pp, noise=noise, hold=hold
     )
-    held, margin = report.constraints_held(cfg, tr)
+    # judged up to the first fault: after it the controller puts out 0 V and a real drive
+    # would be stopped, so what the uncontrolled plant does next says nothing of the law
+    held, margin = report.constraints_held(cfg, tr, until_fault=True)
+    rx, rz = report.bound_ratios(cfg, tr, until_fault=True)
     bad = np.nonzero(tr.status < 0)[0]
-    if len(bad):
-        # judged up to the first fault: after it the controller puts out 0 V and a real drive
-        # would be stopped, so what the uncontrolled plant does next says nothing of the law
-        upto = bad[0] + 1
-        rx = np.abs(tr.x[:upto]).max(axis=0) / np.asarray(cfg.kc)
-        rz = np.abs(tr.z[:upto]).max(axis=0) / np.asarray(cfg.controller.kb)
-        margin = float(1 - max(rx.max(), rz.max()))
-    else:
-        rx, rz = tr.ratios(cfg.kc, cfg.controller.kb)
     names = simulate.status_names(lib)
     codes, counts = np.unique(tr.status, return_counts=True)
     late = tr.t > SETTLE
@@ -244,6 +252,9 @@ def run_one(task: Task) -> RunResult:
         first_fault=float(tr.t[bad[0]]) if len(bad) else None,
         first_status=names.get(int(tr.status[bad[0]])) if len(bad) else None,
         drawn=drawn,
+        runs=task.runs,
+        duration=task.duration,
+        config=task.config,
     )
 
 
@@ -252,7 +263,16 @@ def tasks(
 ) -> list[Task]:
     """The campaign's runs: kinds in turn, each run seeded by (seed, index)."""
     return [
-        Task(i, seed, KINDS[i % len(KINDS)], duration, str(cfg_path), str(generated), str(cache))
+        Task(
+            i,
+            seed,
+            KINDS[i % len(KINDS)],
+            duration,
+            str(cfg_path),
+            str(generated),
+            str(cache),
+            runs,
+        )
         for i in range(runs)
     ]
 

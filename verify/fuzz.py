@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -100,8 +101,11 @@ def run(
 
 
 def replay(exe: Path, corpus: Path) -> subprocess.CompletedProcess:
-    """Run every input of a corpus once (no mutation)."""
-    return subprocess.run([str(exe), "-runs=0", str(corpus)], capture_output=True, text=True)
+    """Run every input of a corpus once (no mutation); a crash's input goes to a temporary
+    folder, not the working directory."""
+    with tempfile.TemporaryDirectory(prefix="ehs-fuzz-") as work:
+        return subprocess.run([str(exe), "-runs=0", f"-artifact_prefix={work}/", str(corpus)],
+                              capture_output=True, text=True, cwd=work)  # fmt: skip
 
 
 def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict[str, float]:
@@ -110,10 +114,11 @@ def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict
     exe = build(generated, work / f"fuzz-cov-{build_name}", build_name, coverage=True)
     raw, data = work / f"{build_name}.profraw", work / f"{build_name}.profdata"
     proc = subprocess.run(
-        [str(exe), "-runs=0", str(corpus)],
+        [str(exe), "-runs=0", f"-artifact_prefix={work}/", str(corpus)],
         capture_output=True,
         text=True,
-        env={"LLVM_PROFILE_FILE": str(raw), "PATH": "/usr/bin:/bin"},
+        cwd=work,
+        env={**os.environ, "LLVM_PROFILE_FILE": str(raw)},
     )
     if proc.returncode != 0:
         raise RuntimeError(f"coverage run failed:\n{proc.stderr[-2000:]}")

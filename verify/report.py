@@ -71,16 +71,34 @@ def with_plant_step(cfg: Config) -> Config:
     return dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, substeps=sub))
 
 
-def constraints_held(cfg: Config, tr: simulate.Trajectory) -> tuple[bool, float]:
+def bound_ratios(cfg: Config, tr: simulate.Trajectory, until_fault: bool = False):
+    """max|x_i|/kc_i (over every RK4 step) and max|z_i|/kb_i, each (3,); with ``until_fault``
+    over the samples up to the first fault status only (if there is one)."""
+    bad = np.nonzero(tr.status < 0)[0]
+    with np.errstate(invalid="ignore"):
+        if until_fault and len(bad):
+            upto = bad[0] + 1
+            return (
+                np.abs(tr.x[:upto]).max(axis=0) / np.asarray(cfg.kc),
+                np.abs(tr.z[:upto]).max(axis=0) / np.asarray(cfg.controller.kb),
+            )
+        return tr.ratios(cfg.kc, cfg.controller.kb)
+
+
+def constraints_held(
+    cfg: Config, tr: simulate.Trajectory, until_fault: bool = False
+) -> tuple[bool, float]:
     """(every bound held and no fault, smallest margin 1 - ratio over x and z).
 
-    The margin is that of the bounds themselves, also for a run with a fault status (after
-    which the controller puts out 0 V, and those samples count too); -inf if a state diverged.
+    The margin is that of the bounds themselves, also for a run with a fault status: over the
+    whole run (after a fault the controller puts out 0 V, and those samples count too), or
+    with ``until_fault`` over the samples up to the first fault only (what the law did before
+    a real drive would stop). -inf if a state diverged.
     """
-    with np.errstate(invalid="ignore"):
-        rx, rz = tr.ratios(cfg.kc, cfg.controller.kb)
-    ratios = np.concatenate([rx, rz])
-    margin = -math.inf if np.all(np.isnan(ratios)) else float(1 - np.nanmax(ratios))
+    rx, rz = bound_ratios(cfg, tr, until_fault)
+    if np.isnan(rx).any():  # a NaN state: its z are 0 (undefined), so look at x
+        return False, -math.inf
+    margin = float(1 - max(rx.max(), rz.max()))
     return bool(tr.faults == 0 and margin > 0), margin
 
 

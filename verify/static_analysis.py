@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import re
+import shutil
 import subprocess
 import tempfile
 import tomllib
@@ -61,7 +62,7 @@ def _cppcheck(generated: Path, misra: bool) -> list[Finding]:
         proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"cppcheck failed ({' '.join(cmd)}):\n{proc.stderr}")
-    found = []
+    found, other = [], []
     for line in proc.stderr.splitlines():
         parts = line.split("\t")
         if len(parts) == 4:
@@ -69,6 +70,11 @@ def _cppcheck(generated: Path, misra: bool) -> list[Finding]:
                 Finding("misra" if misra else "cppcheck", parts[2], Path(parts[0]).name,
                         int(parts[1]), parts[3])
             )  # fmt: skip
+        elif line.strip():
+            other.append(line)
+    if other:  # e.g. "Bailing out from analysis": the addon did not run, which is no pass
+        raise RuntimeError(f"cppcheck{' (MISRA addon)' if misra else ''} did not complete:\n"
+                           + "\n".join(other))  # fmt: skip
     return found
 
 
@@ -87,7 +93,8 @@ def _clang_tidy(generated: Path) -> list[Finding]:
         if m:
             found.append(Finding("clang-tidy", m.group(4), Path(m.group(1)).name,
                                  int(m.group(2)), m.group(3)))  # fmt: skip
-    if proc.returncode != 0 and not found:
+    errors = [ln for ln in proc.stdout.splitlines() if ": error: " in ln]
+    if errors or (proc.returncode != 0 and not found):
         raise RuntimeError(f"clang-tidy failed ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}")
     return found
 
@@ -114,14 +121,20 @@ def load_explained(path: Path = EXPLAINED) -> dict[tuple[str, str], str]:
 
 
 def run(generated: Path) -> Analysis:
-    """Run every analyser over the generated C; raises ToolMissing if one is not installed."""
-    generated = Path(generated)
-    findings = [
-        *_cppcheck(generated, misra=False),
-        *_cppcheck(generated, misra=True),
-        *_clang_tidy(generated),
-        *_gcc_analyzer(generated),
-    ]
+    """Run every analyser over the generated C; raises ToolMissing if one is not installed.
+
+    The analysers read a copy: cppcheck's addon leaves dump files beside what it reads, and
+    generated/ must hold only what the generator writes."""
+    with tempfile.TemporaryDirectory(prefix="ehs-analysis-") as tmp:
+        copy = Path(tmp)
+        for path in Path(generated).glob("*.[ch]"):
+            shutil.copy(path, copy / path.name)
+        findings = [
+            *_cppcheck(copy, misra=False),
+            *_cppcheck(copy, misra=True),
+            *_clang_tidy(copy),
+            *_gcc_analyzer(copy),
+        ]
     versions = {
         "cppcheck": _version([tool("cppcheck", "cppcheck"), "--version"]),
         "clang-tidy": next(
