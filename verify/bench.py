@@ -39,7 +39,7 @@ from codegen import config, emit
 from codegen.backstepping import kernel_params
 from codegen.cprint import operation_counts
 from codegen.plant import Model, param_values
-from verify import build, native, reference, simulate, sympy_c
+from verify import build, firmware, reference, simulate, sympy_c
 from verify.cross import BUILDS
 
 RECORDED = 2000  # samples of the host closed loop replayed by every step benchmark
@@ -97,11 +97,7 @@ def step_rows(cfg, ffi, lib, rows: np.ndarray, repeats: int) -> list[Row]:
     for build_name, fn, dtype in (("double", "ehs_bench_step", np.float64),
                                   ("float", "ehs_bench_step_f32", np.float32)):  # fmt: skip
         prefix = BUILDS[build_name][1]
-        c = (
-            simulate.new_controller(ffi, lib, cfg)
-            if build_name == "double"
-            else _f32(ffi, lib, cfg)
-        )
+        c = simulate.new_controller(ffi, lib, cfg, prefix=prefix)
         data = np.ascontiguousarray(rows, dtype=dtype)
         buf = ffi.from_buffer(f"{'double' if dtype == np.float64 else 'float'}[]", data)
         bench = getattr(lib, fn)
@@ -170,13 +166,6 @@ def step_rows(cfg, ffi, lib, rows: np.ndarray, repeats: int) -> list[Row]:
     return out
 
 
-def _f32(ffi, lib, cfg):
-    c = ffi.new("ehs_ctrl_f32_t *")
-    if lib.ehs_ctrl_f32_init(c, simulate.fill_params(ffi, "ehs_ctrl_f32_", cfg)) != 0:
-        raise RuntimeError("ehs_ctrl_f32_init rejected the config")
-    return c
-
-
 _CALLGRIND_SNIPPET = """
 import importlib.machinery, importlib.util, sys
 name, so, data, m, fn = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5]
@@ -196,14 +185,9 @@ def callgrind_rows(cfg, generated: Path, rows: np.ndarray) -> dict[str, float]:
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         return {}
-    per = {}
     with tempfile.TemporaryDirectory(prefix="ehs-bench-") as work:
         work = Path(work)
-        for build_name, (_, prefix, _) in BUILDS.items():
-            dtype = np.float32 if build_name == "float" else np.float64
-            exe = native.build_replay(generated, work / build_name, build_name)
-            data = np.uint32(len(rows)).tobytes() + rows.astype(dtype).tobytes()
-            per[build_name] = native.callgrind_per_step(exe, data, len(rows), f"{prefix}step")
+        per = firmware.measure_host(cfg, generated, work, steps=len(rows))  # the same recording
         name, so = sympy_c.compile_module(cfg)
         (work / "rows.bin").write_bytes(rows.tobytes())
         w0 = [*cfg.initial.W1, *cfg.initial.W2]

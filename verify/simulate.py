@@ -34,9 +34,10 @@ def fill_params(ffi, prefix: str, cfg: Config):
     return p
 
 
-def new_controller(ffi, lib, cfg: Config, barrier: str = "log"):
-    """An initialised controller instance of the given build; raises ValueError if init fails."""
-    prefix, _ = BUILDS[barrier]
+def new_controller(ffi, lib, cfg: Config, barrier: str = "log", prefix: str | None = None):
+    """An initialised controller instance of the build for ``barrier`` (or of the build with
+    this symbol ``prefix``, e.g. the float one); raises ValueError if init fails."""
+    prefix = BUILDS[barrier][0] if prefix is None else prefix
     c = ffi.new(f"{prefix}t *")
     status = getattr(lib, f"{prefix}init")(c, fill_params(ffi, prefix, cfg))
     if status != 0:
