@@ -194,7 +194,7 @@ def derive(cfg: Config, barrier: str | None = None, form: Form = DERIVED) -> Law
     cfg : Config
         Node counts, centres and widths of the networks are taken from here (compile time);
         gains, bounds and plant nominals are symbols of the kernel parameter vector ``k``.
-    barrier : {"log", "quadratic"}, optional
+    barrier : {"log", "quadratic", "normalised"}, optional
         Defaults to ``cfg.controller.barrier``.
     form : Form
         ``DERIVED`` (default) or ``PRINTED``, the paper's (34) with its misprints, to show
@@ -232,7 +232,7 @@ def derive(cfg: Config, barrier: str | None = None, form: Form = DERIVED) -> Law
     for i, step in enumerate(chain):
         n = i + 1
         zi = x[step.state] - alpha
-        mu = 1 / (step.kb_sq - zi**2) if barrier == "log" else 1
+        mu = {"log": 1 / (step.kb_sq - zi**2), "normalised": 1 / step.kb_sq}.get(barrier, 1)
         xi = mu * zi
         terms[f"z{n}"], terms[f"xi{n}"] = zi, xi
         last = n == len(chain)

@@ -15,7 +15,9 @@ import tomllib
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-BARRIERS = ("log", "quadratic")
+# log: the paper's BLF; quadratic: its comparison V = z^2/2; normalised: V = z^2/(2 kb^2), the
+# quadratic with the barrier's scaling (an ablation: what the barrier adds beyond scaling)
+BARRIERS = ("log", "quadratic", "normalised")
 
 
 class ConfigError(ValueError):
@@ -139,6 +141,34 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Implementation:
+    """How the sampled controller meets the plant in a drive: what the simulations assume.
+
+    The controller samples at t_k and its u_k reaches the valve at t_k + delay*Ts (u_{k-1} is
+    held until then). It sees x1 quantised by an encoder and every state with additive Gaussian
+    noise (seeded, so a run is reproducible).
+    """
+
+    delay: float  # computation delay as a fraction of Ts, in [0, 1]
+    encoder_counts: int  # encoder counts per revolution (x1 read to 2 pi/counts); 0: exact
+    noise_std: tuple[float, float, float]  # std dev of the noise on x1, x2, x3 (SI units)
+    seed: int  # of the noise sequence
+
+    @property
+    def resolution(self) -> tuple[float, float, float]:
+        """Quantisation step of each measured state (0: none) [rad, rad/s, rad/s^2]."""
+        return (2 * math.pi / self.encoder_counts if self.encoder_counts else 0.0, 0.0, 0.0)
+
+    @property
+    def ideal(self) -> bool:
+        """No delay, no quantisation, no noise: the controller of the paper's analysis."""
+        return self.delay == 0 and self.encoder_counts == 0 and not any(self.noise_std)
+
+
+IDEAL = Implementation(delay=0.0, encoder_counts=0, noise_std=(0.0, 0.0, 0.0), seed=0)
+
+
+@dataclass(frozen=True)
 class Config:
     name: str
     plant: Plant
@@ -149,6 +179,7 @@ class Config:
     reference: Reference
     initial: Initial
     simulation: Simulation
+    implementation: Implementation
 
     def canonical_json(self) -> str:
         """Stable text of every value (not the file's name); its hash goes into the banner."""
@@ -242,7 +273,16 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
     top = rd.table(
         raw,
         "",
-        {"plant", "controller", "constraints", "rbf", "reference", "initial", "simulation"},
+        {
+            "plant",
+            "controller",
+            "constraints",
+            "rbf",
+            "reference",
+            "initial",
+            "simulation",
+            "implementation",
+        },
     )
     for section in (
         "plant",
@@ -252,6 +292,7 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
         "reference",
         "initial",
         "simulation",
+        "implementation",
     ):
         if section not in top:
             rd.errors.append(f"{section}: missing required table")
@@ -350,7 +391,20 @@ def _parse(raw: dict, rd: _Reader, name: str) -> Config:
         duration=rd.number(s, "simulation", "duration"),
         substeps=rd.integer(s, "simulation", "substeps"),
     )
-    return Config(name, plant, controller, kc, rbf1, rbf2, reference, initial, simulation)
+    im = rd.table(
+        top.get("implementation", {}),
+        "implementation",
+        {"delay", "encoder_counts", "noise_std", "seed"},
+    )
+    implementation = Implementation(
+        delay=rd.number(im, "implementation", "delay"),
+        encoder_counts=rd.integer(im, "implementation", "encoder_counts"),
+        noise_std=rd.vector(im, "implementation", "noise_std", 3),
+        seed=rd.integer(im, "implementation", "seed"),
+    )
+    return Config(
+        name, plant, controller, kc, rbf1, rbf2, reference, initial, simulation, implementation
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -386,6 +440,18 @@ def _check(cfg: Config, errors: list[str]) -> None:
         positive(f"controller.kb[{i}]", v)
     positive("controller.Ts", ct.Ts)
     non_negative("controller.u_max", ct.u_max)
+    im = cfg.implementation
+    if not 0 <= im.delay <= 1:
+        errors.append(
+            f"implementation.delay = {im.delay!r}: must lie in [0, 1] (a fraction of Ts; a"
+            " controller whose output arrives later than the next sample is not modelled)"
+        )
+    if im.encoder_counts < 0:
+        errors.append(f"implementation.encoder_counts = {im.encoder_counts!r}: must be >= 0")
+    for i, v in enumerate(im.noise_std):
+        non_negative(f"implementation.noise_std[{i}]", v)
+    if im.seed < 0:
+        errors.append(f"implementation.seed = {im.seed!r}: must be >= 0")
     for i, v in enumerate(cfg.kc):
         positive(f"constraints.kc[{i}]", v)
     # width^2 and 1/width^2 enter the kernel and must fit the float build.

@@ -7,6 +7,7 @@ ordering. Everything is rendered in memory first; files are replaced one by one 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import tempfile
@@ -197,9 +198,11 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
         "ctrl.h.in",
         **common,
         GUARD=f"{build.stem.upper()}_H",
-        barrier_text="barrier Lyapunov functions"
-        if build.barrier == "log"
-        else "quadratic Lyapunov functions (no state constraints)",
+        barrier_text={
+            "log": "barrier Lyapunov functions",
+            "quadratic": "quadratic Lyapunov functions (no state constraints)",
+            "normalised": "normalised quadratic Lyapunov functions z^2/(2 kb^2) (no constraints)",
+        }[build.barrier],
         n1=len(cfg.rbf1.centres),
         n2=len(cfg.rbf2.centres),
         nk=len(KERNEL_PARAM_NAMES),
@@ -277,11 +280,17 @@ def render_lyapunov(cfg: Config) -> dict[str, str]:
     }
 
 
-def render(cfg: Config, form: Form = DERIVED, prefix: str = DEFAULT_PREFIX) -> dict[str, str]:
+def render(
+    cfg: Config, form: Form = DERIVED, prefix: str = DEFAULT_PREFIX, comparison: str = "quadratic"
+) -> dict[str, str]:
     """Every file of generated/, as {file name: text} (``form``: see render_controller; the
-    controllers' symbols and file names start with ``prefix``)."""
+    controllers' symbols and file names start with ``prefix``). ``comparison`` is the barrier
+    of the ``<prefix>_quad_`` build: generated/ holds the paper's "quadratic"; the ablations
+    of the report build "normalised" in its place, in a folder of their own."""
     files: dict[str, str] = {}
     for build in builds(prefix):
+        if build.barrier == "quadratic":
+            build = dataclasses.replace(build, barrier=comparison)
         files.update(render_controller(cfg, build, form))
     files.update(render_plant(cfg))
     files.update(render_lyapunov(cfg))

@@ -78,6 +78,8 @@ def certificate(cfg: Config, barrier: str = "log") -> ca.Function:
     tilde = (W1 - W1s, W2 - W2s)
     if barrier == "log":
         V = sum(ca.log(kb_sq[i] / (kb_sq[i] - z[i] ** 2)) / 2 for i in range(3))
+    elif barrier == "normalised":
+        V = sum(z[i] ** 2 / kb_sq[i] / 2 for i in range(3))
     else:
         V = sum(z[i] ** 2 / 2 for i in range(3))
     V += sum(sigma[i] * ca.dot(tilde[i], tilde[i]) / 2 for i in range(2))

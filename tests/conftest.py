@@ -32,6 +32,12 @@ def cfg() -> config.Config:
 
 
 @pytest.fixture(scope="session")
-def clib(tmp_path_factory):
+def cffi_cache(tmp_path_factory) -> Path:
+    """The session's cffi build folder (worker processes load the extension from it)."""
+    return tmp_path_factory.mktemp("cffi")
+
+
+@pytest.fixture(scope="session")
+def clib(cffi_cache):
     """(ffi, lib) of generated/ plus the simulator, compiled into a pytest temporary folder."""
-    return build.build(REPO / "generated", tmp_path_factory.mktemp("cffi"))
+    return build.build(REPO / "generated", cffi_cache)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from verify import lyapunov, report, simulate
+from verify import constraints, lyapunov, report, simulate
 from verify import tolerances as tol
 
 
@@ -17,7 +17,7 @@ def continuous(cfg, clib):
 
 
 def test_continuous_control_keeps_the_constraints(cfg, continuous):
-    held, margin = report.constraints_held(cfg, continuous)
+    held, margin = constraints.constraints_held(cfg, continuous)
     assert held and margin > 0
 
 
@@ -53,20 +53,10 @@ def test_ultimate_bound_is_reported_vacuous_when_it_is(cfg, clib, continuous):
     assert np.all(np.abs(continuous.z[:, 0]) <= A.z1_bound_t * (1 + 1e-12))
 
 
-def test_sample_time_sweep_brackets_the_breaking_point(cfg, clib):
-    ffi, lib = clib
-    ts_max, seen = report.largest_ts(ffi, lib, cfg, [1e-4, 2e-4, 3e-4], refine=3)
-    held = {ts: h for ts, h, _ in seen}
-    assert held[1e-4] and held[ts_max] and not held[3e-4]
-    assert 2e-4 <= ts_max < 3e-4
-    broken = [ts for ts, h in held.items() if not h]
-    assert min(broken) > ts_max
-
-
 def test_constraint_check_fails_when_the_loop_breaks(cfg, clib):
     ffi, lib = clib
-    c = report.with_plant_step(report.with_controller(cfg, Ts=5e-4))
-    held, margin = report.constraints_held(c, simulate.closed_loop(ffi, lib, c, duration=1.0))
+    c = constraints.with_plant_step(constraints.with_controller(cfg, Ts=5e-4))
+    held, margin = constraints.constraints_held(c, simulate.closed_loop(ffi, lib, c, duration=1.0))
     assert not held and margin < 0
 
 
@@ -74,4 +64,4 @@ def test_independent_integrator_agrees(cfg, clib):
     ffi, lib = clib
     err, t, x = report.cross_check(ffi, lib, cfg, 0.2)
     assert err <= tol.INTEGRATOR_CROSS_CHECK
-    assert len(t) == 2000 and np.all(np.isfinite(x))
+    assert len(t) == round(0.2 / cfg.controller.Ts) and np.all(np.isfinite(x))

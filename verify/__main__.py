@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import argparse
 import base64
+import concurrent.futures as cf
+import dataclasses
 import html
 import json
+import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -19,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen import config
-from verify import build, figures, report
+from verify import ablation, build, figures, report
 
 
 def _fmt(v) -> str:
@@ -79,11 +83,59 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
             if A.vacuous
             else "below kb1."
         ),
-        f"The largest Ts found to keep every constraint is {rep.ts_max * 1e3:.4g} ms (sweep, then"
-        f" bisection): the controller must run at"
-        f" {1 / rep.ts_max / 1e3:.3g} kHz or faster; the configured Ts = {ct.Ts * 1e3:g} ms"
-        f" ({1 / ct.Ts / 1e3:g} kHz) leaves a factor {rep.ts_max / ct.Ts:.2f}.",
     ]
+    m = rep.ts_map
+    if m is not None:
+        d = cfg.implementation.delay
+        rates = "; ".join(
+            f"with {dd:g} sample of delay {m.largest_ts(dd) * 1e3:.4g} ms"
+            f" ({1 / m.largest_ts(dd) / 1e3:.3g} kHz)"
+            for dd in m.delays
+        )
+        need = m.largest_ts(d) if d in m.delays else math.nan
+        out.append(
+            f"Sample-time map over {len(m.grid)} Ts, {len(m.plants)} plants: the largest Ts below"
+            f" which every grid point keeps every constraint is {rates}. The configured Ts ="
+            f" {ct.Ts * 1e3:g} ms with {d:g} sample of delay "
+            + (
+                f"leaves a factor {need / ct.Ts:.2f}."
+                if ct.Ts <= need
+                else f"does NOT hold: it exceeds {need * 1e3:.4g} ms."
+            )
+        )
+    if rep.ablation:
+        by = {o.variant: o for o in rep.ablation}
+        change = max(
+            abs(1 - by[v].tracking_rms / by["derived"].tracking_rms)
+            for v in ("networks off", "adaptation off")
+        )
+        out.append(
+            "Ablations in the default scenario: "
+            + "; ".join(
+                f"{o.variant} {'holds' if o.held else 'BREAKS a bound'}"
+                f" (RMS z1 {math.degrees(o.tracking_rms):.3g} deg)"
+                for o in rep.ablation
+            )
+            + ". "
+            + (
+                "Switching the networks off or freezing the weights changes the RMS tracking"
+                f" error by at most {change:.1%}"
+                + (
+                    ": here the robust terms and the gains, not the networks, do the work."
+                    if change < ablation.MEASURABLE
+                    else "."
+                )
+            )
+        )
+    if rep.search is not None:
+        f = rep.search
+        out.append(
+            f"Scenario search ({f.scenarios} scenarios): the barrier kept a bound that the"
+            f" normalised quadratic broke in {len(f.barrier_cases)}"
+            + (f" (e.g. {f.barrier_cases[0].describe()})" if f.barrier_cases else "")
+            + f"; adaptation lowered the RMS tracking error by >= {ablation.MEASURABLE:.0%} in"
+            f" {len(f.adaptation_cases)} (largest reduction seen {f.best_adaptation_gain:+.1%})."
+        )
     for label in ("with the valve limit", "without a valve limit"):
         tr = rep.runs[f"quad {label}"]
         rq, _ = tr.ratios(cfg.kc, ct.kb)
@@ -201,8 +253,26 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
             "kb1": A.kb1,
             "vacuous": A.vacuous,
         },
-        "ts_sweep": [{"Ts": ts, "held": held, "margin": m} for ts, held, m in rep.sweep],
-        "ts_max": rep.ts_max,
+        "implementation": dataclasses.asdict(cfg.implementation),
+        "ts_map": None
+        if rep.ts_map is None
+        else {
+            "plants": list(rep.ts_map.plants),
+            "points": [dataclasses.asdict(p) for p in rep.ts_map.points],
+            "largest_ts": {f"{d:g}": rep.ts_map.largest_ts(d) for d in rep.ts_map.delays},
+        },
+        "ablation": [
+            {**dataclasses.asdict(o), "scenario": o.scenario.describe()} for o in rep.ablation
+        ],
+        "search": None
+        if rep.search is None
+        else {
+            "scenarios": rep.search.scenarios,
+            "seed": rep.search.seed,
+            "barrier_cases": [sc.describe() for sc in rep.search.barrier_cases],
+            "adaptation_cases": [sc.describe() for sc in rep.search.adaptation_cases],
+            "best_adaptation_gain": rep.search.best_adaptation_gain,
+        },
         "timings_s": rep.timings,
         "figures_data (every 10th sample)": {k: series(v) for k, v in rep.runs.items()},
     }
@@ -216,6 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--cache", type=Path, default=None, help="cffi build folder (default: user cache)"
     )
+    ap.add_argument("--workers", type=int, default=os.cpu_count(), help="processes for the maps")
+    ap.add_argument("--map-points", type=int, default=41, help="Ts grid of the sample-time map")
+    ap.add_argument("--scenarios", type=int, default=40, help="drawn by the ablation search")
     ap.add_argument("--docs", type=Path, default=Path("docs"), help="where the Markdown goes")
     ap.add_argument("--out", type=Path, default=Path("build/report"), help="HTML and JSON")
     args = ap.parse_args(argv)
@@ -228,7 +301,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print("running the checks:", flush=True)
-    rep = report.build(ffi, lib, cfg, progress=lambda s: print(s, flush=True), n_points=args.points)
+    cache = args.cache or build.default_cache()
+    with cf.ProcessPoolExecutor(args.workers) as executor:
+        rep = report.build(
+            ffi,
+            lib,
+            cfg,
+            progress=lambda s: print(s, flush=True),
+            n_points=args.points,
+            executor=executor,
+            generated=args.generated.resolve(),
+            cache=Path(cache).resolve(),
+            map_points=args.map_points,
+            search_scenarios=args.scenarios,
+        )
     print("drawing the figures ...", flush=True)
     figs = figures.render(cfg, rep)
     rep.timings["total"] = time.perf_counter() - t0

@@ -8,6 +8,7 @@ compiler's stderr.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -152,3 +153,10 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
         spec.loader.exec_module(module)
         sys.modules[name] = module
     return module.ffi, module.lib
+
+
+@functools.cache
+def shared(generated: str, cache: str):
+    """:func:`build`, once per process: what a worker of an executor calls for each run (the
+    parent builds first, so that the workers only load)."""
+    return build(generated, cache)

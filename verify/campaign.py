@@ -37,7 +37,7 @@ import numpy as np
 from codegen import config
 from codegen.plant import param_values
 from verify import build as host_build
-from verify import report, simulate
+from verify import constraints, simulate
 from verify.reference import controller as reference_controller
 from verify.reference import reference_signal
 
@@ -115,7 +115,6 @@ def _shown(path: str) -> str:
     return path if rel.startswith("..") else rel
 
 
-_LIBS: dict[tuple[str, str], tuple] = {}
 _CONFIGS: dict[str, config.Config] = {}
 
 
@@ -125,28 +124,28 @@ def _config(path: str) -> config.Config:
     return _CONFIGS[path]
 
 
-def _lib(generated: str, cache: str):
-    """The extension, loaded once per worker process (built by the parent beforehand)."""
-    key = (generated, cache)
-    if key not in _LIBS:
-        _LIBS[key] = host_build.build(generated, cache)
-    return _LIBS[key]
+def initial_state(cfg: config.Config, z_fraction) -> np.ndarray:
+    """x(0) whose errors are z_i(0) = z_fraction_i * kb_i at y_d(0) and the initial weights
+    (x1 = y_d + z1, x2 = alpha1 + z2, x3 = alpha2 + z3); None if some |x_i(0)| >= kc_i."""
+    yd = np.asarray(reference_signal(cfg, 0.0), dtype=float)
+    kb, kc = np.asarray(cfg.controller.kb), np.asarray(cfg.kc)
+    W1, W2 = cfg.initial.W1, cfg.initial.W2
+    z = np.asarray(z_fraction, dtype=float) * kb
+    x1 = yd[0] + z[0]
+    a1 = float(reference_controller(cfg, [x1, 0.0, 0.0], yd, W1, W2)["alpha1"])
+    x2 = a1 + z[1]
+    a2 = float(reference_controller(cfg, [x1, x2, 0.0], yd, W1, W2)["alpha2"])
+    x = np.array([x1, x2, a2 + z[2]])
+    return x if np.all(np.abs(x) < kc) else None
 
 
 def _initial_state(cfg, rng, spread: Spread) -> tuple[np.ndarray, dict]:
     """x(0) with z(0) drawn inside the barrier set and every |x_i(0)| < kc_i."""
-    yd = np.asarray(reference_signal(cfg, 0.0), dtype=float)
-    kb, kc = np.asarray(cfg.controller.kb), np.asarray(cfg.kc)
-    W1, W2 = cfg.initial.W1, cfg.initial.W2
     for _ in range(1000):
-        z = rng.uniform(-spread.initial, spread.initial, 3) * kb
-        x1 = yd[0] + z[0]
-        a1 = float(reference_controller(cfg, [x1, 0.0, 0.0], yd, W1, W2)["alpha1"])
-        x2 = a1 + z[1]
-        a2 = float(reference_controller(cfg, [x1, x2, 0.0], yd, W1, W2)["alpha2"])
-        x = np.array([x1, x2, a2 + z[2]])
-        if np.all(np.abs(x) < kc):
-            return x, {f"z{i + 1}(0)/kb{i + 1}": float(z[i] / kb[i]) for i in range(3)}
+        f = rng.uniform(-spread.initial, spread.initial, 3)
+        x = initial_state(cfg, f)
+        if x is not None:
+            return x, {f"z{i + 1}(0)/kb{i + 1}": float(f[i]) for i in range(3)}
     raise RuntimeError("no initial state inside both the barriers and the state bounds")
 
 
@@ -207,14 +206,14 @@ def _scenario(task: Task):
     n = int(round(task.duration / cfg.controller.Ts))
     rng = np.random.default_rng([task.seed, task.index])
     pp, x0, u_max, noise, hold, drawn = draw(cfg, task.kind, rng, n, task.spread)
-    run_cfg = report.with_controller(cfg, u_max=u_max)
+    run_cfg = constraints.with_controller(cfg, u_max=u_max)
     return cfg, run_cfg, pp, x0, noise, hold, drawn
 
 
 def trajectory(task: Task) -> simulate.Trajectory:
     """The run's closed loop in full (for plots and a rerun of one case)."""
     _, run_cfg, pp, x0, noise, hold, _ = _scenario(task)
-    ffi, lib = _lib(task.generated, task.cache)
+    ffi, lib = host_build.shared(task.generated, task.cache)
     return simulate.closed_loop(
         ffi, lib, run_cfg, duration=task.duration, x0=x0, plant=pp, noise=noise, hold=hold
     )
@@ -223,14 +222,14 @@ def trajectory(task: Task) -> simulate.Trajectory:
 def run_one(task: Task) -> RunResult:
     """One run: draw, simulate in C, judge. Runs in a worker process (or a Dask worker)."""
     cfg, run_cfg, pp, x0, noise, hold, drawn = _scenario(task)
-    ffi, lib = _lib(task.generated, task.cache)
+    ffi, lib = host_build.shared(task.generated, task.cache)
     tr = simulate.closed_loop(
         ffi, lib, run_cfg, duration=task.duration, x0=x0, plant=pp, noise=noise, hold=hold
     )
     # judged up to the first fault: after it the controller puts out 0 V and a real drive
     # would be stopped, so what the uncontrolled plant does next says nothing of the law
-    held, margin = report.constraints_held(cfg, tr, until_fault=True)
-    rx, rz = report.bound_ratios(cfg, tr, until_fault=True)
+    held, margin = constraints.constraints_held(cfg, tr, until_fault=True)
+    rx, rz = constraints.bound_ratios(cfg, tr, until_fault=True)
     bad = np.nonzero(tr.status < 0)[0]
     names = simulate.status_names(lib)
     codes, counts = np.unique(tr.status, return_counts=True)

@@ -101,13 +101,46 @@ def render(cfg: Config, rep: Report) -> dict[str, bytes]:
     ax.legend(fontsize=8)
     figs["lyapunov.png"] = _png(fig)
 
-    fig, ax = _axes("Sample-time sweep", "smallest constraint margin")
-    ts = np.array([s[0] for s in rep.sweep]) * 1e3
-    margin = np.array([max(s[2], -1.0) for s in rep.sweep])
-    ax.plot(ts, margin, "o-", ms=3)
+    if rep.ts_map is not None:
+        figs["ts_map.png"] = _ts_map_figure(cfg, rep.ts_map)
+    if rep.ablation:
+        figs["ablation.png"] = _ablation_figure(cfg, rep)
+    return figs
+
+
+def _ts_map_figure(cfg: Config, m) -> bytes:
+    """Margin over Ts, a line per plant, solid without delay and dashed with it."""
+    fig, ax = plt.subplots(figsize=(7.5, 3.8), layout="constrained")
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, plant in enumerate(m.plants):
+        for d in m.delays:
+            ts, margin = m.margin(plant, d)
+            ax.semilogx(ts * 1e3, np.maximum(margin, -1.0), "o-" if d == 0 else "s--", ms=2.5,
+                        lw=1, color=colours[j % len(colours)],
+                        label=f"{plant}, delay {d:g}")  # fmt: skip
     ax.axhline(0, color="crimson", lw=0.9, ls="--")
     ax.axvline(cfg.controller.Ts * 1e3, color="gray", lw=0.9, ls=":", label="configured Ts")
     ax.set_xlabel("Ts [ms]")
-    ax.legend(fontsize=8)
-    figs["ts_sweep.png"] = _png(fig)
-    return figs
+    ax.set_ylabel("smallest constraint margin (clipped at -1)")
+    ax.set_title("Sample-time map: 1 - max(|x_i|/kc_i, |z_i|/kb_i) over each 10 s run", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="lower left")
+    return _png(fig)
+
+
+def _ablation_figure(cfg: Config, rep: Report) -> bytes:
+    """Margin and RMS tracking error of each ablation variant."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
+    names = [o.variant for o in rep.ablation]
+    y = np.arange(len(names))
+    a1.barh(y, [max(o.margin, -1.0) for o in rep.ablation],
+            color=["tab:blue" if o.held else "crimson" for o in rep.ablation])  # fmt: skip
+    a1.set_yticks(y, names, fontsize=8)
+    a1.axvline(0, color="k", lw=0.8)
+    a1.set_xlabel("smallest constraint margin (clipped at -1)")
+    a2.barh(y, [np.degrees(o.tracking_rms) for o in rep.ablation], color="tab:gray")
+    a2.set_yticks(y, [""] * len(names))
+    a2.set_xscale("log")
+    a2.set_xlabel("RMS z1 after 1 s [deg]")
+    fig.suptitle("Ablations at the configured Ts, delay and valve limit", fontsize=10)
+    return _png(fig)

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import argparse
 import collections
+import concurrent.futures as cf
+import dataclasses
+import json
 import platform
 import sys
 import time
@@ -26,10 +29,14 @@ import numpy as np
 from codegen import config
 from codegen.plant import param_values
 from verify import build as host_build
-from verify import cross, native, qemu, report, simulate, static_analysis
+from verify import constraints, cross, native, qemu, sampling, simulate, static_analysis
 from verify.tolerances import F32_VS_DOUBLE, TARGET_DOUBLE_VS_HOST, normwise_error
 
 CLOCK_HZ = 168e6  # the STM32F4-class Cortex-M4F the report sizes the rate for
+# Core clocks each build is judged at: an STM32F4-class M4F, and the fastest common M3 parts
+# (STM32F2, 120 MHz) and the usual ones (STM32F1, 72 MHz).
+CLOCKS = {"cortex-m4f": (168e6,), "cortex-m3": (72e6, 120e6)}
+REPORT_JSON = Path("build/report/verification.json")
 COUNT_STEPS = (100, 200)  # traced replays; the difference is the cost of the steps between
 
 
@@ -225,12 +232,16 @@ def measure_loops(
     n1, n2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
     core = cross.CORES["cortex-m4f"]
     objs = _objects(tc, core, generated, work)
-    host_tr = simulate.closed_loop(ffi, lib, cfg, duration=loop_seconds)
+    # The image runs the config's delay and quantisation; noise would need its samples on the
+    # target, so both sides run without it.
+    im = dataclasses.replace(cfg.implementation, noise_std=(0.0, 0.0, 0.0))
+    host_tr = simulate.closed_loop(ffi, lib, cfg, duration=loop_seconds, implementation=im)
     n = len(host_tr.t)
     loop_in = (
         np.asarray(param_values(cfg.plant), float).tobytes()
         + np.asarray(cfg.initial.x, float).tobytes()
         + np.array([n, cfg.simulation.substeps], np.uint32).tobytes()
+        + np.array([im.delay * cfg.controller.Ts, *im.resolution], float).tobytes()
     )
     width = 13 + n1 + n2
     loops = []
@@ -247,7 +258,7 @@ def measure_loops(
         xmax = np.frombuffer(data, float, 3, offset=n * width * 8)
         faults = int(np.frombuffer(data, np.int32, 1, offset=(n * width + 3) * 8)[0])
         ttr = simulate.from_log(log, n1, log[-1, 1:4], xmax, faults)
-        held, margin = report.constraints_held(cfg, ttr)
+        held, margin = constraints.constraints_held(cfg, ttr)
         rx, rz = ttr.ratios(cfg.kc, cfg.controller.kb)
         loops.append(
             LoopResult(core.name, build, loop_seconds, rx, rz, faults, held, margin,
@@ -276,9 +287,39 @@ def _sizes(d: dict[str, int]) -> str:
     return f"{d['text']} / {d['data']} / {d['bss']}"
 
 
-def markdown(cfg, tc, results, loops, callgrind, ts_max, analysis, replay_seconds) -> str:
+def required_ts(cfg: config.Config, generated: Path, work: Path, t0: float) -> tuple[float, str]:
+    """(largest Ts of the sample-time map at the configured delay [s], where it came from):
+    read from ``make verify``'s JSON when that was run on this very config, else mapped here."""
+    d = cfg.implementation.delay
+    try:
+        data = json.loads(REPORT_JSON.read_text())
+        if data["config_sha256"] == cfg.digest() and data["ts_map"] is not None:
+            return float(data["ts_map"]["largest_ts"][f"{d:g}"]), f"`make verify` ({REPORT_JSON})"
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    _progress("sample-time map (no make verify report for this config): "
+              f"{len(sampling.REPORT_PLANTS)} plants x {sampling.TS_POINTS} Ts", t0)  # fmt: skip
+    cache = work / "cffi"
+    host_build.build(generated, cache)
+    with cf.ProcessPoolExecutor() as ex:
+        m = sampling.run_map(cfg, generated, cache, ex, sampling.REPORT_PLANTS, delays=(d,))
+    return m.largest_ts(d), "the sample-time map run by this command"
+
+
+def meets(core: str, cycles: float, rate: float) -> str:
+    """Per clock of ``core``: 'yes (load)' or 'NO (load)' for ``cycles`` per step at ``rate``."""
+    return ", ".join(
+        f"{clk / 1e6:g} MHz: {'yes' if cycles * rate <= clk else 'NO'} ({cycles * rate / clk:.0%})"
+        for clk in CLOCKS[core]
+    )
+
+
+def markdown(
+    cfg, tc, results, loops, callgrind, ts_max, ts_source, analysis, replay_seconds
+) -> str:
     m4f = next(r for r in results if r.core == "cortex-m4f" and r.build == "float")
     required = 1.0 / ts_max
+    delay = cfg.implementation.delay
     rate = CLOCK_HZ / m4f.cost.cycles_estimate
     rate_cpi1 = CLOCK_HZ / m4f.cost.instructions
     lines = [
@@ -303,9 +344,10 @@ def markdown(cfg, tc, results, loops, callgrind, ts_max, analysis, replay_second
         f"**{m4f.cost.instructions:.0f} instructions per step** (QEMU), "
         f"an estimated **{m4f.cost.cycles_estimate:.0f} cycles** (Cortex-M4 TRM timings for "
         f"that mix, below), so **{rate / 1e3:.1f} kHz** sustainable with the core doing nothing "
-        f"else ({rate_cpi1 / 1e3:.1f} kHz at one cycle per instruction). The sample-rate "
-        f"analysis (`make verify`: largest Ts keeping every constraint, "
-        f"{ts_max * 1e3:.4g} ms) requires **{required / 1e3:.2f} kHz**; the configured "
+        f"else ({rate_cpi1 / 1e3:.1f} kHz at one cycle per instruction). The sample-time "
+        f"map ({ts_source}: the largest Ts below which every grid point keeps every "
+        f"constraint with {delay:g} sample of computation delay, over the perturbed plants, "
+        f"{ts_max * 1e3:.4g} ms) requires **{required / 1e3:.3g} kHz**; the configured "
         f"Ts = {cfg.controller.Ts * 1e3:g} ms runs at {1 / cfg.controller.Ts / 1e3:g} kHz, "
         f"which takes {m4f.cost.cycles_estimate / (CLOCK_HZ * cfg.controller.Ts) * 100:.1f} % "
         "of the core.",
@@ -319,16 +361,19 @@ def markdown(cfg, tc, results, loops, callgrind, ts_max, analysis, replay_second
         "",
         "| core | build | controller .text / .data / .bss [B] | library routines [B] | "
         "stack static / measured [B] | instructions per step (QEMU) | cycles (estimate) | "
-        "replay vs host double | checks |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"meets the required {required / 1e3:.3g} kHz (core load) | meets the configured "
+        f"{1 / cfg.controller.Ts / 1e3:g} kHz | replay vs host double | checks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         ok = all(v for _, v in r.checks)
+        cyc = r.cost.cycles_estimate
         lines.append(
             f"| {r.core} | {r.build} | {_sizes(r.controller)} | {sum(r.library.values())} | "
             f"{r.stack_static.bytes} / {r.stack_measured} | {r.cost.instructions:.0f} | "
-            f"{r.cost.cycles_estimate:.0f} | {r.replay_error:.2g} | "
-            f"{'pass' if ok else 'FAIL'} |"
+            f"{cyc:.0f} | {meets(r.core, cyc, required)} | "
+            f"{meets(r.core, cyc, 1 / cfg.controller.Ts)} | "
+            f"{r.replay_error:.2g} | {'pass' if ok else 'FAIL'} |"
         )
     lines += [
         "",
@@ -441,10 +486,10 @@ def main(argv: list[str] | None = None) -> int:
     except cross.ToolMissing as e:
         print(f"make firmware: {e}", file=sys.stderr)
         return 2
-    _progress("sample-rate analysis: largest Ts that keeps every constraint", t0)
-    ffi, lib = host_build.build(generated, work / "cffi")
-    ts_max, _ = report.largest_ts(ffi, lib, cfg, report.TS_GRID)
-    text = markdown(cfg, tc, results, loops, callgrind, ts_max, analysis, args.replay_seconds)
+    ts_max, ts_source = required_ts(cfg, generated, work, t0)
+    text = markdown(
+        cfg, tc, results, loops, callgrind, ts_max, ts_source, analysis, args.replay_seconds
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_suffix(".tmp")
     tmp.write_text(text)

@@ -74,9 +74,12 @@ def _gaussians_2(x2: sp.Symbol, x3: sp.Symbol, centres: tuple, widths: tuple) ->
 
 
 def _barrier_weight(z: sp.Expr, kb: sp.Symbol, barrier: str) -> sp.Expr:
-    """mu = 1/(kb^2 - z^2) for the log barrier, 1 for the quadratic Lyapunov function."""
+    """mu = 1/(kb^2 - z^2) for the log barrier, 1 for the quadratic Lyapunov function, 1/kb^2
+    for the normalised quadratic z^2/(2 kb^2)."""
     if barrier == "log":
         return 1 / (kb**2 - z**2)
+    if barrier == "normalised":
+        return 1 / kb**2
     return sp.Integer(1)
 
 

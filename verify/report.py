@@ -1,29 +1,31 @@
 """The verification report: every check on the compiled controller, as one table.
 
 Sections: the kernel back to back with CasADi and the SymPy reference; the sampled-data closed
-loop against its constraints; the Lyapunov certificate along the continuous closed loop; sampled
-versus continuous control; the sample-time sweep; an independent adaptive integrator; the
-paper's comparison controller. Each row is quantity, value, bound, margin and pass/fail
-(``None`` for a figure that is reported, not judged).
+loop under the config's implementation model (computation delay, encoder quantisation, noise)
+against its constraints; the Lyapunov certificate along the continuous closed loop; sampled
+versus continuous control; the sample-time map (Ts x delay x plants); an independent adaptive
+integrator; the ablations and the scenario search. Each row is quantity, value, bound, margin
+and pass/fail (``None`` for a figure that is reported, not judged).
 """
 
 from __future__ import annotations
 
-import dataclasses
+import concurrent.futures as cf
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import IDEAL, Config
 from codegen.plant import param_values
-from verify import kernel, lyapunov, points, simulate
+from verify import ablation, kernel, lyapunov, points, sampling, simulate
 from verify import tolerances as tol
+from verify.constraints import constraints_held, with_controller
 
 SEED = 20260514
-PLANT_STEP = 1e-5  # [s] RK4 step of the plant in every run, whatever Ts
 
 
 @dataclass
@@ -48,8 +50,9 @@ class Report:
     rows: list[Row] = field(default_factory=list)
     runs: dict[str, simulate.Trajectory] = field(default_factory=dict)
     lyap: lyapunov.Analysis | None = None
-    sweep: list[tuple[float, bool, float]] = field(default_factory=list)  # Ts, held, margin
-    ts_max: float = math.nan
+    ts_map: sampling.Map | None = None
+    ablation: list[ablation.Outcome] = field(default_factory=list)
+    search: ablation.Search | None = None
     timings: dict[str, float] = field(default_factory=dict)
     findings: list[str] = field(default_factory=list)
 
@@ -59,79 +62,6 @@ class Report:
     @property
     def failed(self) -> list[Row]:
         return [r for r in self.rows if r.ok is False]
-
-
-def with_controller(cfg: Config, **changes) -> Config:
-    return dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, **changes))
-
-
-def with_plant_step(cfg: Config) -> Config:
-    """The config with substeps chosen so the plant's RK4 step is PLANT_STEP for its Ts."""
-    sub = max(1, round(cfg.controller.Ts / PLANT_STEP))
-    return dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, substeps=sub))
-
-
-def bound_ratios(cfg: Config, tr: simulate.Trajectory, until_fault: bool = False):
-    """max|x_i|/kc_i (over every RK4 step) and max|z_i|/kb_i, each (3,); with ``until_fault``
-    over the samples up to the first fault status only (if there is one)."""
-    bad = np.nonzero(tr.status < 0)[0]
-    with np.errstate(invalid="ignore"):
-        if until_fault and len(bad):
-            upto = bad[0] + 1
-            return (
-                np.abs(tr.x[:upto]).max(axis=0) / np.asarray(cfg.kc),
-                np.abs(tr.z[:upto]).max(axis=0) / np.asarray(cfg.controller.kb),
-            )
-        return tr.ratios(cfg.kc, cfg.controller.kb)
-
-
-def constraints_held(
-    cfg: Config, tr: simulate.Trajectory, until_fault: bool = False
-) -> tuple[bool, float]:
-    """(every bound held and no fault, smallest margin 1 - ratio over x and z).
-
-    The margin is that of the bounds themselves, also for a run with a fault status: over the
-    whole run (after a fault the controller puts out 0 V, and those samples count too), or
-    with ``until_fault`` over the samples up to the first fault only (what the law did before
-    a real drive would stop). -inf if a state diverged.
-    """
-    rx, rz = bound_ratios(cfg, tr, until_fault)
-    if np.isnan(rx).any():  # a NaN state: its z are 0 (undefined), so look at x
-        return False, -math.inf
-    margin = float(1 - max(rx.max(), rz.max()))
-    return bool(tr.faults == 0 and margin > 0), margin
-
-
-# Sample times swept by the sample-rate analysis, ascending [s].
-TS_GRID = tuple(ts * 1e-4 for ts in (0.5, 1, 1.5, 2, 2.5, 3, 4, 5, 7.5, 10))
-
-
-def largest_ts(ffi, lib, cfg: Config, grid, refine: int = 6):
-    """Sweep Ts over ``grid`` (ascending), then bisect between the last that held every
-    constraint and the first that did not. Returns (Ts_max, [(Ts, held, margin), ...])."""
-    seen = []
-
-    def run(ts: float) -> bool:
-        c = with_plant_step(with_controller(cfg, Ts=ts))
-        held, margin = constraints_held(c, simulate.closed_loop(ffi, lib, c))
-        seen.append((ts, held, margin))
-        return held
-
-    good = None
-    bad = None
-    for ts in grid:
-        if run(ts):
-            good = ts
-        else:
-            bad = ts
-            break
-    if good is None:
-        return math.nan, seen
-    if bad is not None:
-        for _ in range(refine):
-            mid = 0.5 * (good + bad)
-            good, bad = (mid, bad) if run(mid) else (good, mid)
-    return good, sorted(seen)
 
 
 def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarray, np.ndarray]:
@@ -165,6 +95,44 @@ def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarr
     return float(err.max()), sol.t, sol.y[:3].T
 
 
+def implementation_text(cfg: Config) -> str:
+    """The implementation model in words, for section titles and findings."""
+    im, ct = cfg.implementation, cfg.controller
+    parts = [f"Ts = {ct.Ts * 1e3:g} ms", f"delay {im.delay:g} sample"]
+    parts.append(f"encoder {im.encoder_counts} counts/rev" if im.encoder_counts else "exact x1")
+    if any(im.noise_std):
+        parts.append("noise sd " + ", ".join(f"{v:.3g}" for v in im.noise_std))
+    parts.append(f"u_max {ct.u_max:g} V" if ct.u_max > 0 else "no valve limit")
+    return ", ".join(parts)
+
+
+def _closed_loop_rows(rep: Report, cfg: Config, tr: simulate.Trajectory, sec: str) -> None:
+    ct = cfg.controller
+    rep.add(sec, "samples with an error status", tr.faults, 0, tr.faults == 0)
+    rep.add(sec, "samples with u saturated", int(np.sum(tr.status == 1)), None, None,
+            f"u_max = {ct.u_max:g} V")  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        rx, rz = tr.ratios(cfg.kc, ct.kb)
+    for i in range(3):
+        at = tr.t[np.nanargmax(np.abs(tr.x[:, i]))]
+        rep.add(
+            sec, f"max |x{i + 1}| / kc{i + 1}", rx[i], 1.0, bool(rx[i] < 1), f"at t = {at:.4f} s"
+        )
+    for i in range(3):
+        at = tr.t[np.nanargmax(np.abs(tr.z[:, i]))]
+        rep.add(
+            sec, f"max |z{i + 1}| / kb{i + 1}", rz[i], 1.0, bool(rz[i] < 1), f"at t = {at:.4f} s"
+        )
+    for i in range(3):
+        gap = float(np.min(ct.kb[i] ** 2 - tr.z[:, i] ** 2) / ct.kb[i] ** 2)
+        rep.add(
+            sec, f"min (kb{i + 1}^2 - z{i + 1}^2) / kb{i + 1}^2", gap, 0.0, gap > 0, sense="min"
+        )
+    pl = cfg.plant
+    pressure = float(np.min(pl.Ps - np.abs(pl.J * tr.x[:, 2] / pl.Dm)) / pl.Ps)
+    rep.add(sec, "min (Ps - |PL|) / Ps", pressure, 0.0, pressure > 0, sense="min")
+
+
 def build(
     ffi,
     lib,
@@ -172,8 +140,19 @@ def build(
     progress: Callable[[str], None] = print,
     n_points: int = 10_000,
     cross_check_s: float = 1.0,
+    executor: cf.Executor | None = None,
+    generated: Path | None = None,
+    cache: Path | None = None,
+    map_plants: tuple[str, ...] = sampling.REPORT_PLANTS,
+    map_points: int = sampling.TS_POINTS,
+    search_scenarios: int = 40,
 ) -> Report:
-    """Run every check; ``progress`` receives a line per stage."""
+    """Run every check; ``progress`` receives a line per stage.
+
+    The sample-time map and the ablations run many closed loops through ``executor`` (their
+    workers load the extension of ``generated`` from ``cache``); without an executor those
+    sections are left out.
+    """
     rep = Report()
     ct = cfg.controller
 
@@ -183,6 +162,13 @@ def build(
 
     def done(name: str):
         rep.timings[name] = time.perf_counter() - rep.timings[name]
+
+    def counter(what: str):
+        def report_progress(k: int, n: int) -> None:
+            if k == n or k % max(1, n // 5) == 0:
+                progress(f"    {what}: {k}/{n} runs")
+
+        return report_progress
 
     # -- kernel back to back ------------------------------------------------------------------
     stage("kernel back to back")
@@ -214,41 +200,24 @@ def build(
         rep.add(sec, f"ehs_ctrl_f32_ vs double, {o}", e, tol.F32_VS_DOUBLE, e <= tol.F32_VS_DOUBLE)
     done("kernel back to back")
 
-    # -- sampled-data closed loop --------------------------------------------------------------
+    # -- sampled-data closed loop under the implementation model -------------------------------
     stage("closed loop")
-    sec = (
-        f"Closed loop, Ts = {ct.Ts * 1e3:g} ms with zero-order hold, {cfg.simulation.duration:g} s"
-    )
+    sec = f"Closed loop, {implementation_text(cfg)}, {cfg.simulation.duration:g} s"
     zoh = simulate.closed_loop(ffi, lib, cfg)
     rep.runs["zoh"] = zoh
-    rep.add(sec, "samples with an error status", zoh.faults, 0, zoh.faults == 0)
+    _closed_loop_rows(rep, cfg, zoh, sec)
+    ideal = simulate.closed_loop(ffi, lib, cfg, implementation=IDEAL)
+    rep.runs["ideal"] = ideal
+    held, margin = constraints_held(cfg, ideal)
     rep.add(
         sec,
-        "samples with u saturated",
-        int(np.sum(zoh.status == 1)),
-        None,
-        None,
-        f"u_max = {ct.u_max:g} V",
+        "without delay, quantisation and noise: smallest constraint margin",
+        margin,
+        0.0,
+        held,
+        "the same Ts, u applied at the sampling instant",
+        sense="min",
     )
-    rx, rz = zoh.ratios(cfg.kc, ct.kb)
-    for i in range(3):
-        at = zoh.t[np.abs(zoh.x[:, i]).argmax()]
-        rep.add(
-            sec, f"max |x{i + 1}| / kc{i + 1}", rx[i], 1.0, bool(rx[i] < 1), f"at t = {at:.4f} s"
-        )
-    for i in range(3):
-        at = zoh.t[np.abs(zoh.z[:, i]).argmax()]
-        rep.add(
-            sec, f"max |z{i + 1}| / kb{i + 1}", rz[i], 1.0, bool(rz[i] < 1), f"at t = {at:.4f} s"
-        )
-    for i in range(3):
-        gap = float(np.min(ct.kb[i] ** 2 - zoh.z[:, i] ** 2) / ct.kb[i] ** 2)
-        rep.add(
-            sec, f"min (kb{i + 1}^2 - z{i + 1}^2) / kb{i + 1}^2", gap, 0.0, gap > 0, sense="min"
-        )
-    pl = cfg.plant
-    pressure = float(np.min(pl.Ps - np.abs(pl.J * zoh.x[:, 2] / pl.Dm)) / pl.Ps)
-    rep.add(sec, "min (Ps - |PL|) / Ps", pressure, 0.0, pressure > 0, sense="min")
     done("closed loop")
 
     # -- Lyapunov along the continuous closed loop --------------------------------------------
@@ -317,42 +286,57 @@ def build(
     done("Lyapunov certificate")
 
     # -- sampled versus continuous -----------------------------------------------------------
-    sec = "Sampled-data (Ts, ZOH) versus continuous control"
+    sec = "Sampled-data (Ts, ZOH, implementation model) versus continuous control"
     diff = np.abs(zoh.x - cont.x).max(axis=0) / np.asarray(cfg.kc)
     for i in range(3):
-        rep.add(sec, f"max |x{i + 1}(ZOH) - x{i + 1}(continuous)| / kc{i + 1}", float(diff[i]))
+        rep.add(sec, f"max |x{i + 1}(sampled) - x{i + 1}(continuous)| / kc{i + 1}", float(diff[i]))
     held, margin = constraints_held(cfg, cont)
     rep.add(sec, "continuous control: smallest constraint margin", margin, 0.0, held, sense="min")
 
-    # -- sample-time sweep -------------------------------------------------------------------
-    stage("sample-time sweep")
-    rep.ts_max, rep.sweep = largest_ts(ffi, lib, cfg, TS_GRID)
-    sec = "Sample-time sweep (plant RK4 step 10 us; every constraint over the full run)"
-    for ts, held, margin in rep.sweep:
+    # -- sample-time map ---------------------------------------------------------------------
+    if executor is not None:
+        stage("sample-time map")
+        grid = sampling.ts_grid(cfg, map_points)
+        m = sampling.run_map(cfg, generated, cache, executor, map_plants, grid,
+                             progress=counter("sample-time map"))  # fmt: skip
+        rep.ts_map = m
+        sec = (
+            f"Sample-time map: {len(grid)} Ts from {grid[0] * 1e3:.3g} to {grid[-1] * 1e3:.3g} ms"
+            f" x delay {{{', '.join(f'{d:g}' for d in m.delays)}}} sample x {len(m.plants)} plants"
+            " (every constraint over the full run; plant RK4 step <= 10 us)"
+        )
+        for d in m.delays:
+            ts_max = m.largest_ts(d)
+            again = m.held_again_above(d)
+            rep.add(
+                sec,
+                f"delay {d:g} sample: largest Ts below which every point holds [ms]",
+                ts_max * 1e3,
+                None,
+                None,
+                f"a controller rate of at least {1 / ts_max / 1e3:.3g} kHz; first broken at"
+                f" {m.first_broken(d) * 1e3:.4g} ms"
+                + (
+                    f"; NOT monotone: every plant held again at {len(again)} larger grid Ts"
+                    f" (up to {max(again) * 1e3:.4g} ms)"
+                    if again
+                    else "; no larger grid Ts holds for every plant"
+                ),
+            )
+        need = (
+            m.largest_ts(cfg.implementation.delay)
+            if cfg.implementation.delay in m.delays
+            else math.nan
+        )
         rep.add(
             sec,
-            f"Ts = {ts * 1e3:.4g} ms: smallest constraint margin",
-            margin,
-            None,
-            None,
-            "held" if held else "BROKEN",
+            f"configured Ts [ms] with the configured delay ({cfg.implementation.delay:g} sample)",
+            ct.Ts * 1e3,
+            need * 1e3,
+            bool(ct.Ts <= need),
+            "must not exceed the largest Ts of its delay",
         )
-    rep.add(
-        sec,
-        "largest Ts that keeps every constraint [ms]",
-        rep.ts_max * 1e3,
-        None,
-        None,
-        f"a controller rate of at least {1 / rep.ts_max / 1e3:.3g} kHz",
-    )
-    rep.add(
-        sec,
-        "configured Ts [ms] (must not exceed the largest)",
-        ct.Ts * 1e3,
-        rep.ts_max * 1e3,
-        ct.Ts <= rep.ts_max,
-    )
-    done("sample-time sweep")
+        done("sample-time map")
 
     # -- independent integrator ----------------------------------------------------------------
     stage("scipy cross-check")
@@ -367,30 +351,57 @@ def build(
     )
     done("scipy cross-check")
 
-    # -- comparison controller -------------------------------------------------------------------
+    # -- ablations ---------------------------------------------------------------------------
     stage("comparison controller")
-    sec = "Comparison controller: quadratic Lyapunov functions (no state constraints), same gains"
+    # The paper's comparison without a valve limit (Figs. 8-11 show it with and without).
     for label, u_max in (("with the valve limit", ct.u_max), ("without a valve limit", 0.0)):
-        c = with_controller(cfg, u_max=u_max)
-        tr = simulate.closed_loop(ffi, lib, c, barrier="quadratic")
-        rep.runs[f"quad {label}"] = tr
-        rxq, _ = tr.ratios(cfg.kc, ct.kb)
-        for i in range(3):
-            rep.add(
-                sec,
-                f"{label}: max |x{i + 1}| / kc{i + 1}",
-                rxq[i],
-                1.0,
-                None,
-                "exceeds its bound" if rxq[i] >= 1 else "",
-            )
-        rep.add(
-            sec,
-            f"{label}: max |u| [V]",
-            float(np.abs(tr.u).max()),
-            None,
-            None,
-            f"saturated at {int(np.sum(tr.status == 1))} samples",
+        rep.runs[f"quad {label}"] = simulate.closed_loop(
+            ffi, lib, with_controller(cfg, u_max=u_max), barrier="quadratic"
         )
     done("comparison controller")
+    if executor is not None:
+        stage("ablations")
+        rep.ablation = ablation.table(cfg, generated, cache, executor)
+        sec = f"Ablations at {implementation_text(cfg)}, the default scenario"
+        for o in rep.ablation:
+            rep.add(
+                sec,
+                f"{o.variant}: smallest constraint margin",
+                o.margin,
+                None,
+                None,
+                ("held" if o.held else "BROKEN" + (f", first fault at t = {o.first_fault:.4g} s"
+                 if o.first_fault is not None else ""))
+                + f"; max|x|/kc = {', '.join(f'{r:.3f}' for r in o.ratios_x)};"
+                f" {o.saturated} samples saturated; RMS z1 after {ablation.SETTLE:g} s ="
+                f" {math.degrees(o.tracking_rms):.3g} deg",
+            )  # fmt: skip
+        done("ablations")
+        stage("scenario search")
+        found = ablation.search(cfg, generated, cache, executor, search_scenarios,
+                                progress=counter("scenario search"))  # fmt: skip
+        rep.search = found
+        sec = (
+            f"Scenario search: {found.scenarios} admissible scenarios (seed {found.seed}),"
+            " derived vs normalised quadratic vs adaptation off"
+        )
+        rep.add(
+            sec,
+            "scenarios where the barrier holds and the normalised quadratic breaks a bound",
+            len(found.barrier_cases),
+            None,
+            None,
+            found.barrier_cases[0].describe() if found.barrier_cases else "none within this range",
+        )
+        rep.add(
+            sec,
+            f"scenarios where adaptation lowers RMS z1 by >= {ablation.MEASURABLE:.0%}",
+            len(found.adaptation_cases),
+            None,
+            None,
+            (found.adaptation_cases[0].describe() if found.adaptation_cases
+             else "none within this range")
+            + f"; the largest reduction seen: {found.best_adaptation_gain:+.1%}",
+        )  # fmt: skip
+        done("scenario search")
     return rep

@@ -1,4 +1,10 @@
-"""Closed-loop simulation in C (controller at Ts, zero-order hold, RK4 plant), one call per run."""
+"""Closed-loop simulation in C (controller at Ts, zero-order hold, RK4 plant), one call per run.
+
+Every sampled run is under an implementation model (``codegen.config.Implementation``, the
+config's ``[implementation]`` by default): a computation delay between sampling and applying
+u, encoder quantisation of x1 and seeded measurement noise. ``config.IDEAL`` is the paper's
+controller: exact states, u applied at the sampling instant.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, Implementation
 from codegen.plant import param_values
 
 # Controller builds the simulator can drive: barrier -> (C prefix, simulator function).
@@ -60,6 +66,7 @@ class Trajectory:
     x_end: np.ndarray  # (3,) state after the last sample
     x_absmax: np.ndarray  # (3,) max |x_i| over every RK4 step, between samples too
     faults: int  # samples with an error status
+    u_held: float = 0.0  # [V] the voltage still applied after the last sample (with a delay)
 
     def ratios(self, kc, kb) -> tuple[np.ndarray, np.ndarray]:
         """max_t |x_i|/kc_i (over every integrator step) and max_t |z_i|/kb_i, each (3,)."""
@@ -67,7 +74,9 @@ class Trajectory:
         return xmax / np.asarray(kc), np.abs(self.z).max(axis=0) / np.asarray(kb)
 
 
-def from_log(log: np.ndarray, r1: int, x_end, x_absmax, faults: int) -> Trajectory:
+def from_log(
+    log: np.ndarray, r1: int, x_end, x_absmax, faults: int, u_held: float = 0.0
+) -> Trajectory:
     """A :class:`Trajectory` from the simulator's log rows (``ehs_sim.h``; r1 nodes in
     network 1), wherever the loop ran: the host or a target."""
     return Trajectory(
@@ -82,7 +91,17 @@ def from_log(log: np.ndarray, r1: int, x_end, x_absmax, faults: int) -> Trajecto
         x_end=np.asarray(x_end, dtype=float),
         x_absmax=np.asarray(x_absmax, dtype=float),
         faults=faults,
+        u_held=float(u_held),
     )
+
+
+def measurement_noise(cfg: Config, n: int, implementation: Implementation | None = None):
+    """(n, 3) seeded Gaussian noise of the implementation model, or None if it has none."""
+    im = cfg.implementation if implementation is None else implementation
+    if not any(im.noise_std):
+        return None
+    rng = np.random.default_rng(im.seed)
+    return rng.standard_normal((n, 3)) * np.asarray(im.noise_std)
 
 
 def _samples(ffi, values, shape: tuple[int, ...], name: str):
@@ -111,8 +130,12 @@ def closed_loop(
     start: int = 0,
     plant=None,
     continuous: bool = False,
+    implementation: Implementation | None = None,
     noise=None,
     hold=None,
+    reference=None,
+    adapt: bool = True,
+    u_held: float = 0.0,
 ) -> Trajectory:
     """Run the C closed loop for ``duration`` seconds (default: the config's).
 
@@ -128,22 +151,34 @@ def closed_loop(
         True-plant parameters; default the config's plant.
     continuous : bool
         Evaluate the law at every RK4 stage and integrate the adaptive laws with the plant
-        (continuous-time control), instead of the controller at Ts with zero-order hold.
+        (continuous-time control, exact states, no delay), instead of the controller at Ts
+        with zero-order hold under the implementation model.
+    implementation : Implementation, optional
+        Delay, quantisation and noise of the sampled loop; default ``cfg.implementation``;
+        ``codegen.config.IDEAL`` for none.
     noise : array (n, 3), optional
-        Measurement noise added to the state the controller is given, sample by sample.
+        Measurement noise added to the state the controller is given, sample by sample, in
+        place of the implementation model's own seeded noise.
     hold : array (n,), optional
         The duration of each sample [s] in place of Ts (timing jitter).
+    reference : array (n, 4), optional
+        y_d and its first three derivatives at each sample, in place of the generated
+        reference of ``generated/ehs_plant.c`` (which is the config's at generate time).
+    adapt : bool
+        False: the weights are put back after every step (adaptation off; the law still uses
+        them).
+    u_held : float
+        [V] the voltage applied until the first sample's u arrives (with a delay); pass the
+        previous run's ``Trajectory.u_held`` to continue it.
     """
     if barrier not in BUILDS:
         raise ValueError(f"barrier = {barrier!r}: must be one of {', '.join(BUILDS)}")
     _, fn = BUILDS[barrier]
-    fn += "_continuous" if continuous else ""
     duration = cfg.simulation.duration if duration is None else duration
-    n = int(round(duration / cfg.controller.Ts))
+    Ts = cfg.controller.Ts
+    n = int(round(duration / Ts))
     if n < 1:
-        raise ValueError(
-            f"duration = {duration!r}: shorter than one sample Ts = {cfg.controller.Ts}"
-        )
+        raise ValueError(f"duration = {duration!r}: shorter than one sample Ts = {Ts}")
     c = controller if controller is not None else new_controller(ffi, lib, cfg, barrier)
     r1, r2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
     width = 13 + r1 + r2
@@ -151,14 +186,39 @@ def closed_loop(
     xmax = np.zeros(3)
     x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
-    args = [c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x), int(start), n,
-            cfg.simulation.substeps]  # fmt: skip
-    if noise is not None or hold is not None:
-        if continuous:
-            raise ValueError("noise and hold apply to the sampled loop, not continuous=True")
-        fn += "_perturbed"
-        args += [_samples(ffi, noise, (n, 3), "noise"), _samples(ffi, hold, (n,), "hold")]
-    faults = getattr(lib, fn)(
-        *args, ffi.from_buffer("double[]", log), ffi.from_buffer("double[]", xmax)
+    head = [c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x)]
+    tail = [ffi.from_buffer("double[]", log), ffi.from_buffer("double[]", xmax)]
+    if continuous:
+        if not (
+            noise is None
+            and hold is None
+            and implementation is None
+            and reference is None
+            and adapt
+        ):
+            raise ValueError(
+                "implementation, noise, hold, reference and adapt apply to the sampled loop,"
+                " not continuous=True"
+            )
+        faults = getattr(lib, fn + "_continuous")(
+            *head, int(start), n, cfg.simulation.substeps, *tail
+        )
+        return from_log(log, r1, x, xmax, int(faults))
+    im = cfg.implementation if implementation is None else implementation
+    if noise is None:
+        noise = measurement_noise(cfg, n, im)
+    model = ffi.new("ehs_sim_model_t *")
+    model.delay = im.delay * Ts
+    model.resolution = list(im.resolution)
+    keep = [
+        _samples(ffi, noise, (n, 3), "noise"),
+        _samples(ffi, hold, (n,), "hold"),
+        _samples(ffi, reference, (n, 4), "reference"),
+    ]
+    model.noise, model.hold, model.reference = keep
+    model.freeze_weights = int(not adapt)
+    held = ffi.new("double *", float(u_held))
+    faults = getattr(lib, fn + "_model")(
+        *head, held, int(start), n, cfg.simulation.substeps, model, *tail
     )
-    return from_log(log, r1, x, xmax, int(faults))
+    return from_log(log, r1, x, xmax, int(faults), held[0])

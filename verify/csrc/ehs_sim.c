@@ -6,7 +6,7 @@
 #include "ehs_plant.h"
 
 #define SIM_FN ehs_sim_run
-#define SIM_FN_PERTURBED ehs_sim_run_perturbed
+#define SIM_FN_MODEL ehs_sim_run_model
 #define SIM_FN_CONT ehs_sim_run_continuous
 #define SIM_RATE rate_log
 #define SIM_LAW ehs_ctrl_law
@@ -19,7 +19,7 @@
 #define SIM_N2 EHS_CTRL_N2
 #include "ehs_sim_impl.h"
 #undef SIM_FN
-#undef SIM_FN_PERTURBED
+#undef SIM_FN_MODEL
 #undef SIM_FN_CONT
 #undef SIM_RATE
 #undef SIM_LAW
@@ -32,7 +32,7 @@
 #undef SIM_N2
 
 #define SIM_FN ehs_sim_run_quad
-#define SIM_FN_PERTURBED ehs_sim_run_quad_perturbed
+#define SIM_FN_MODEL ehs_sim_run_quad_model
 #define SIM_FN_CONT ehs_sim_run_quad_continuous
 #define SIM_RATE rate_quad
 #define SIM_LAW ehs_ctrl_quad_law

@@ -23,14 +23,36 @@ long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n, in
 long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, long n,
                       int substeps, double *log, double *xmax);
 
-/* The same with a measurement and timing model (ehs_sim_impl.h): noise, n rows of 3 added to
- * the state the controller sees; hold, n sample durations in place of Ts. Either may be NULL. */
-long ehs_sim_run_perturbed(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n,
-                           int substeps, const double *noise, const double *hold, double *log,
-                           double *xmax);
-long ehs_sim_run_quad_perturbed(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0,
-                                long n, int substeps, const double *noise, const double *hold,
-                                double *log, double *xmax);
+/* The implementation model of a run: what stands between the sampled law and the plant.
+ * delay:      [s], 0 <= delay: u_k, computed from the sample taken at t_k, reaches the plant at
+ *             t_k + delay (at most the sample's length); the previous u is held until then
+ * resolution: quantisation step of each measured state (0: exact), e.g. 2 pi / counts for an
+ *             encoder on x1; the controller sees step * round(value / step)
+ * noise:      n rows of 3, added to the state the controller is given before quantisation
+ *             (not to the plant's), or NULL
+ * hold:       n sample durations [s] in place of Ts (timing jitter; the controller still
+ *             advances its weights by its own Ts), or NULL; without it t_k = (k0 + k) Ts
+ * reference:  n rows of 4, y_d and its first three derivatives at the samples, in place of
+ *             the generated ehs_reference(t), or NULL (the plant never reads y_d)
+ * freeze_weights: nonzero: the weights are put back after every step (adaptation off) */
+typedef struct {
+    double delay;
+    double resolution[3];
+    const double *noise;
+    const double *hold;
+    const double *reference;
+    int freeze_weights;
+} ehs_sim_model_t;
+
+/* The loop under a model (NULL: the ideal one). u_held: in/out, the voltage applied at the
+ * start (0 at t = 0; the last sample's u on return, to continue a run). The log's u is the
+ * controller's output at each sample, which the plant receives delay seconds later. */
+long ehs_sim_run_model(ehs_ctrl_t *c, const double *pp, double *x, double *u_held, long k0,
+                       long n, int substeps, const ehs_sim_model_t *model, double *log,
+                       double *xmax);
+long ehs_sim_run_quad_model(ehs_ctrl_quad_t *c, const double *pp, double *x, double *u_held,
+                            long k0, long n, int substeps, const ehs_sim_model_t *model,
+                            double *log, double *xmax);
 
 /* The same, with continuous control: the law evaluated at every RK4 stage and the weights
  * integrated with the plant (continuous adaptive laws), instead of Ts-sampled with ZOH. The

@@ -4,32 +4,86 @@
  * (firmware/closed_loop.c). SIM_REAL is the controller's real type; the plant is double.
  * SIM_FN_CONT (continuous control) is instantiated only where it is defined.
  *
- * SIM_FN_PERTURBED is the loop itself, with optional imperfections (NULL for none):
- * noise: n rows of 3, added to the state the controller is given (not to the plant's);
- * hold:  n sample durations: sample k holds u for hold[k] seconds (timing jitter; the
- *        controller still advances its weights by its own Ts). Without it t_k = (k0 + k) Ts. */
-long SIM_FN_PERTURBED(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
-                      const double *noise, const double *hold, double *log, double *xmax)
+ * SIM_FN_MODEL is the loop itself under an implementation model (ehs_sim.h): the controller
+ * sees the state at t_k measured (noise added, then quantised), and its u_k reaches the plant
+ * at t_k + delay; until then the previous sample's u is held. *u_held carries that voltage
+ * from one call to the next (0 at the start of a run). */
+
+#ifndef EHS_SIM_IMPL_ONCE
+#define EHS_SIM_IMPL_ONCE
+/* m RK4 steps of the plant over [t, t + dt] with u held; xmax: running max of |x_i|. */
+static void sim_rk4(double *x, double u, double t, double dt, int m, const double *pp,
+                    double *xmax)
+{
+    const double h = dt / m;
+    int s, i;
+    for (s = 0; s < m; ++s) {
+        double k1[3], k2[3], k3[3], k4[3], xs[3], ts = t + s * h;
+        ehs_plant_rhs(x, u, ts, pp, k1);
+        for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+        ehs_plant_rhs(xs, u, ts + 0.5 * h, pp, k2);
+        for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
+        ehs_plant_rhs(xs, u, ts + 0.5 * h, pp, k3);
+        for (i = 0; i < 3; ++i) xs[i] = x[i] + h * k3[i];
+        ehs_plant_rhs(xs, u, ts + h, pp, k4);
+        for (i = 0; i < 3; ++i) {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            if (!(fabs(x[i]) <= xmax[i])) xmax[i] = fabs(x[i]);  /* NaN propagates */
+        }
+    }
+}
+
+/* RK4 steps for a segment of length seg of a sample of length H split into substeps: at least
+ * one, and none longer than H/substeps. */
+static int sim_steps(double seg, double H, int substeps)
+{
+    double m = ceil(substeps * seg / H - 1e-9);
+    return m < 1.0 ? 1 : (int)m;
+}
+
+/* What the controller is given for state value v: noise added, then quantised to q (q > 0). */
+static double sim_measure(double v, double noise, double q)
+{
+    v += noise;
+    return q > 0.0 ? q * floor(v / q + 0.5) : v;
+}
+#endif
+
+long SIM_FN_MODEL(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, long k0, long n,
+                  int substeps, const ehs_sim_model_t *model, double *log, double *xmax)
 {
     const double Ts = c->p.Ts;
     const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
+    const double *noise = model ? model->noise : NULL, *hold = model ? model->hold : NULL;
+    const double delay = model ? model->delay : 0.0;
     double t_held = (double)k0 * Ts;  /* with hold: the sum of the holds so far */
     long k, faults = 0;
-    int s, i;
+    int i;
     for (k = 0; k < n; ++k) {
         double t = hold ? t_held : (double)(k0 + k) * Ts, *row = log + k * width;
-        double h = (hold ? hold[k] : Ts) / substeps;
+        double H = hold ? hold[k] : Ts, d = delay < H ? delay : H;
         SIM_INPUT_T in;
         SIM_OUTPUT_T out;
         double yd[4], u;
         int status;
-        ehs_reference(t, yd);
-        for (i = 0; i < 3; ++i) in.x[i] = (SIM_REAL)(noise ? x[i] + noise[3 * k + i] : x[i]);
+        if (model && model->reference) {
+            for (i = 0; i < 4; ++i) yd[i] = model->reference[4 * k + i];
+        } else {
+            ehs_reference(t, yd);
+        }
+        for (i = 0; i < 3; ++i) {
+            in.x[i] = (SIM_REAL)sim_measure(x[i], noise ? noise[3 * k + i] : 0.0,
+                                            model ? model->resolution[i] : 0.0);
+        }
         for (i = 0; i < 4; ++i) in.yd[i] = (SIM_REAL)yd[i];
         for (i = 0; i < SIM_N1; ++i) row[13 + i] = (double)c->W1[i];
         for (i = 0; i < SIM_N2; ++i) row[13 + SIM_N1 + i] = (double)c->W2[i];
         status = SIM_STEP(c, &in, &out);
         if (status < 0) ++faults;
+        if (model && model->freeze_weights) {
+            for (i = 0; i < SIM_N1; ++i) c->W1[i] = (SIM_REAL)row[13 + i];
+            for (i = 0; i < SIM_N2; ++i) c->W2[i] = (SIM_REAL)row[13 + SIM_N1 + i];
+        }
         u = (double)out.u;
         row[0] = t;
         for (i = 0; i < 3; ++i) row[1 + i] = x[i];
@@ -37,20 +91,9 @@ long SIM_FN_PERTURBED(SIM_CTRL_T *c, const double *pp, double *x, long k0, long 
         row[8] = u;
         for (i = 0; i < 3; ++i) row[9 + i] = (double)out.z[i];
         row[12] = status;
-        for (s = 0; s < substeps; ++s) {  /* RK4, u held over the sample */
-            double k1[3], k2[3], k3[3], k4[3], xs[3], ts = t + s * h;
-            ehs_plant_rhs(x, u, ts, pp, k1);
-            for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
-            ehs_plant_rhs(xs, u, ts + 0.5 * h, pp, k2);
-            for (i = 0; i < 3; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
-            ehs_plant_rhs(xs, u, ts + 0.5 * h, pp, k3);
-            for (i = 0; i < 3; ++i) xs[i] = x[i] + h * k3[i];
-            ehs_plant_rhs(xs, u, ts + h, pp, k4);
-            for (i = 0; i < 3; ++i) {
-                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                if (!(fabs(x[i]) <= xmax[i])) xmax[i] = fabs(x[i]);  /* NaN propagates */
-            }
-        }
+        if (d > 0.0) sim_rk4(x, *u_held, t, d, sim_steps(d, H, substeps), pp, xmax);
+        if (d < H) sim_rk4(x, u, t + d, H - d, sim_steps(H - d, H, substeps), pp, xmax);
+        *u_held = u;
         if (hold) t_held += hold[k];
     }
     return faults;
@@ -59,7 +102,8 @@ long SIM_FN_PERTURBED(SIM_CTRL_T *c, const double *pp, double *x, long k0, long 
 long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
             double *log, double *xmax)
 {
-    return SIM_FN_PERTURBED(c, pp, x, k0, n, substeps, NULL, NULL, log, xmax);
+    double u_held = 0.0;
+    return SIM_FN_MODEL(c, pp, x, &u_held, k0, n, substeps, NULL, log, xmax);
 }
 
 #ifdef SIM_FN_CONT

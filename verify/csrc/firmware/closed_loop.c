@@ -2,7 +2,8 @@
  * float build, -DEHS_FW_F32) in the very loop the host simulator runs (ehs_sim_impl.h), on
  * the target. The controller uses its compiled defaults.
  *
- * loop.in:  EHS_PLANT_NP doubles of plant parameters, x0[3] doubles, uint32 n, uint32 substeps
+ * loop.in:  EHS_PLANT_NP doubles of plant parameters, x0[3] doubles, uint32 n, uint32 substeps,
+ *           then the implementation model: delay [s] and resolution[3] (doubles, ehs_sim.h)
  * loop.out: n log rows of EHS_SIM_LOG_WIDTH doubles (as ehs_sim.h describes), then xmax[3]
  *           doubles (max |x_i| over every RK4 step), then int32 faults (samples with status < 0)
  */
@@ -16,7 +17,7 @@
 #include "semihost.h"
 
 #define SIM_FN loop_run
-#define SIM_FN_PERTURBED loop_run_perturbed
+#define SIM_FN_MODEL loop_run_model
 #define SIM_CTRL_T CTRL(t)
 #define SIM_INPUT_T CTRL(input_t)
 #define SIM_OUTPUT_T CTRL(output_t)
@@ -26,9 +27,9 @@
 #define SIM_N2 CTRL_N2
 static long loop_run(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
                      double *log, double *xmax);
-static long loop_run_perturbed(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n,
-                               int substeps, const double *noise, const double *hold,
-                               double *log, double *xmax);
+static long loop_run_model(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, long k0,
+                           long n, int substeps, const ehs_sim_model_t *model, double *log,
+                           double *xmax);
 #include "ehs_sim_impl.h"
 
 enum { CHUNK = 256, WIDTH = EHS_SIM_LOG_WIDTH(CTRL_N1, CTRL_N2) };
@@ -39,12 +40,15 @@ static CTRL(t) ctrl;
 int main(void)
 {
     CTRL(params_t) p;
-    double pp[EHS_PLANT_NP], x[3], xmax[3] = {0.0, 0.0, 0.0};
+    double pp[EHS_PLANT_NP], x[3], xmax[3] = {0.0, 0.0, 0.0}, u_held = 0.0;
+    ehs_sim_model_t model = {0.0, {0.0, 0.0, 0.0}, NULL, NULL, NULL, 0};
     uint32_t n, substeps, done;
     int32_t faults = 0;
     int in = sh_open("loop.in", 0), out = sh_open("loop.out", 1);
     if (in < 0 || out < 0 || sh_read(in, pp, sizeof pp) != 0 || sh_read(in, x, sizeof x) != 0
-        || sh_read(in, &n, sizeof n) != 0 || sh_read(in, &substeps, sizeof substeps) != 0) {
+        || sh_read(in, &n, sizeof n) != 0 || sh_read(in, &substeps, sizeof substeps) != 0
+        || sh_read(in, &model.delay, sizeof model.delay) != 0
+        || sh_read(in, model.resolution, sizeof model.resolution) != 0) {
         sh_puts("closed_loop: cannot read loop.in / open loop.out\n");
         return 1;
     }
@@ -55,8 +59,8 @@ int main(void)
     }
     for (done = 0; done < n;) {
         uint32_t m = n - done < CHUNK ? n - done : CHUNK;
-        faults += (int32_t)loop_run(&ctrl, pp, x, (long)done, (long)m, (int)substeps, log_rows,
-                                    xmax);
+        faults += (int32_t)loop_run_model(&ctrl, pp, x, &u_held, (long)done, (long)m,
+                                          (int)substeps, &model, log_rows, xmax);
         if (sh_write(out, log_rows, m * WIDTH * sizeof log_rows[0]) != 0) return 1;
         done += m;
     }
