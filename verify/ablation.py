@@ -9,7 +9,10 @@ Variants of the derived controller (the log BLF with both networks, adapting):
   at z = 0, no barrier): built as C by the toolchain into a folder of its own;
 - *paper's quadratic*: V_i = z_i^2 / 2, the paper's comparison controller (generated/).
 
-Every variant runs the same scenario under the config's implementation model. A search over
+Every variant runs the same scenario under the config's implementation model and is judged by
+the state bounds |x_i| < kc_i (over every RK4 step) and its fault statuses: the barriers kb_i
+bound the errors z_i of the log-BLF design only, and the quadratic designs' z_i are other
+quantities (their alpha_i differ). A search over
 scenarios (reference amplitude and speed, disturbance torque, friction and leakage, initial
 errors) then looks for a case where the barrier keeps a bound that the normalised quadratic
 breaks, and one where adaptation lowers the tracking error measurably; it reports what it found,
@@ -35,7 +38,6 @@ from codegen.config import Config
 from codegen.plant import param_values
 from verify import build, simulate
 from verify.campaign import initial_state
-from verify.constraints import constraints_held
 from verify.reference import reference_signal
 
 SETTLE = 1.0  # [s] tracking error is judged after the initial transient
@@ -126,8 +128,8 @@ class Task:
 class Outcome:
     variant: str
     scenario: Scenario
-    held: bool  # every constraint over the whole run, no fault
-    margin: float  # 1 - max ratio (negative: a bound broke)
+    held: bool  # every state bound over the whole run, no fault
+    margin: float  # 1 - max_i max|x_i|/kc_i (negative: a bound broke)
     ratios_x: tuple[float, float, float]
     first_fault: float | None  # [s]
     saturated: int  # samples with u clipped
@@ -150,12 +152,13 @@ def run(task: Task) -> Outcome:
         ffi, lib, cfg, barrier=v.barrier, x0=x0, plant=param_values(cfg.plant),
         reference=yd, adapt=v.adapt,
     )  # fmt: skip
-    held, margin = constraints_held(cfg, tr)
     bad = np.nonzero(tr.status < 0)[0]
     late = tr.t > SETTLE
     z1 = tr.z[late, 0]
     with np.errstate(invalid="ignore"):
         rx, _ = tr.ratios(cfg.kc, cfg.controller.kb)
+    margin = -np.inf if np.isnan(rx).any() else float(1 - rx.max())
+    held = bool(tr.faults == 0 and margin > 0)
     return Outcome(
         variant=task.variant,
         scenario=task.scenario,

@@ -23,7 +23,12 @@ from codegen.config import IDEAL, Config
 from codegen.plant import param_values
 from verify import ablation, kernel, lyapunov, points, sampling, simulate
 from verify import tolerances as tol
-from verify.constraints import constraints_held, with_controller
+from verify.constraints import (
+    constraints_held,
+    with_controller,
+    with_implementation,
+    with_plant_step,
+)
 
 SEED = 20260514
 
@@ -93,6 +98,9 @@ def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarr
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     err = np.abs(sol.y[:3].T - tr.x) / np.asarray(cfg.kc)
     return float(err.max()), sol.t, sol.y[:3].T
+
+
+FAST_TS = 5e-6  # [s] where the paper's quadratic controller runs as intended
 
 
 def implementation_text(cfg: Config) -> str:
@@ -362,11 +370,14 @@ def build(
     if executor is not None:
         stage("ablations")
         rep.ablation = ablation.table(cfg, generated, cache, executor)
-        sec = f"Ablations at {implementation_text(cfg)}, the default scenario"
+        sec = (
+            f"Ablations at {implementation_text(cfg)}, the default scenario (judged by the"
+            " state bounds kc and faults: only the log BLF has barriers kb on its z)"
+        )
         for o in rep.ablation:
             rep.add(
                 sec,
-                f"{o.variant}: smallest constraint margin",
+                f"{o.variant}: smallest state-bound margin",
                 o.margin,
                 None,
                 None,
@@ -376,6 +387,23 @@ def build(
                 f" {o.saturated} samples saturated; RMS z1 after {ablation.SETTLE:g} s ="
                 f" {math.degrees(o.tracking_rms):.3g} deg",
             )  # fmt: skip
+        # The paper's quadratic is a sampling casualty, not a barrier one: its robust term has
+        # a gain near 3e5 1/s, so it needs Ts of a few microseconds.
+        for d in (0.0, 1.0):
+            fast = with_implementation(with_plant_step(with_controller(cfg, Ts=FAST_TS)), delay=d)
+            tr = simulate.closed_loop(ffi, lib, fast, barrier="quadratic")
+            with np.errstate(invalid="ignore"):
+                rxq, _ = tr.ratios(cfg.kc, ct.kb)
+            rep.add(
+                sec,
+                f"paper's quadratic at Ts = {FAST_TS * 1e6:g} us, delay {d:g} sample:"
+                " smallest state-bound margin",
+                float(1 - np.nanmax(rxq)),
+                None,
+                None,
+                f"max|x|/kc = {', '.join(f'{r:.3f}' for r in rxq)};"
+                f" {int(np.sum(tr.status == 1))} of {len(tr.t)} samples saturated",
+            )
         done("ablations")
         stage("scenario search")
         found = ablation.search(cfg, generated, cache, executor, search_scenarios,

@@ -1,0 +1,85 @@
+"""Ablations: each variant does what its name says, the normalised-quadratic build is the law
+it claims to be, and the table tells the variants apart where the parts matter."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from verify import ablation, build, kernel, points, simulate
+from verify import tolerances as tol
+from verify.constraints import with_controller
+
+
+@pytest.fixture(scope="module")
+def normalised(cfg, cffi_cache):
+    folder = ablation.normalised_build(cfg, cffi_cache)
+    return folder, build.build(folder, cffi_cache)
+
+
+def test_the_normalised_build_is_the_normalised_law(cfg, normalised):
+    """Its comparison build against the SymPy reference with mu = 1/kb^2, and not the paper's
+    quadratic (mu = 1)."""
+    _, (ffi, lib) = normalised
+    pts = points.sample(cfg, 2000, 11)
+    c = kernel.evaluate_c(ffi, lib, "ehs_ctrl_quad_", cfg, pts)
+    ref = kernel.evaluate_reference(cfg, pts, "normalised")
+    quad = kernel.evaluate_reference(cfg, pts, "quadratic")
+    for o in kernel.OUTPUTS:
+        assert tol.normwise_error(c[o], ref[o]) <= tol.C_VS_REFERENCE
+    assert tol.normwise_error(c["u"], quad["u"]) > 1e-3
+
+
+def test_adaptation_off_holds_the_weights_and_networks_off_zeroes_them(cfg, clib):
+    ffi, lib = clib
+    frozen = simulate.closed_loop(ffi, lib, cfg, duration=0.05, adapt=False)
+    assert np.all(frozen.W1 == np.asarray(cfg.initial.W1))
+    assert np.all(frozen.W2 == np.asarray(cfg.initial.W2))
+    adapting = simulate.closed_loop(ffi, lib, cfg, duration=0.05)
+    assert np.abs(adapting.W1 - np.asarray(cfg.initial.W1)).max() > 0
+
+
+def _table(cfg, cffi_cache, scenario=ablation.Scenario()):
+    with cf.ThreadPoolExecutor(2) as ex:
+        return {
+            o.variant: o
+            for o in ablation._run_all(
+                cfg, REPO / "generated", cffi_cache, ex,
+                [(v, scenario) for v in ("derived", "networks off")],
+            )
+        }  # fmt: skip
+
+
+def test_the_table_changes_when_the_networks_matter(cfg, clib, cffi_cache, normalised):
+    """With adaptation 1e5 times faster (sigma / 1e5) the networks drive the loop, and
+    switching them off changes the outcome; in the default scenario it does not."""
+    fast = with_controller(cfg, sigma=tuple(s / 1e5 for s in cfg.controller.sigma))
+    short = ablation.Scenario()
+    t = _table(fast, cffi_cache, short)
+    assert t["derived"].held != t["networks off"].held or (
+        abs(t["derived"].margin - t["networks off"].margin) > 0.1
+    )
+    base = _table(cfg, cffi_cache, short)
+    assert base["derived"].held and base["networks off"].held
+    assert abs(base["derived"].margin - base["networks off"].margin) < 0.01
+
+
+def test_scenarios_drawn_by_the_search_are_admissible(cfg):
+    rng = np.random.default_rng(1)
+    for sc in ablation.draw(cfg, rng, 10):
+        c, x0 = ablation.apply(cfg, sc)
+        assert c.reference.bounds[1] < cfg.kc[1]
+        assert np.all(np.abs(x0) < np.asarray(cfg.kc))
+        assert c.reference.bounds[0] <= cfg.reference.bounds[0] * (1 + 1e-12)
+
+
+def test_a_scenario_changes_what_it_names(cfg):
+    sc = ablation.Scenario(amplitude=0.5, speed=2.0, torque=10.0, torque_omega=3.0, friction=2.0)
+    c, _ = ablation.apply(cfg, sc)
+    assert c.reference.bounds[0] == pytest.approx(0.5 * cfg.reference.bounds[0])
+    assert c.reference.bounds[1] == pytest.approx(cfg.reference.bounds[1])
+    assert c.plant.friction.coulomb == 2 * cfg.plant.friction.coulomb
+    assert c.plant.disturbance.torque_amplitude == 10.0
