@@ -56,6 +56,9 @@ def table_text(rep: report.Report) -> str:
 def findings(cfg: config.Config, rep: report.Report) -> list[str]:
     """Plain statements of what the runs showed, each with its numbers."""
     A, ct = rep.lyap, cfg.controller
+    K = A.constants
+    best = K.best
+    studied = [r.b_over_a for r in K.node_study]
     rx, rz = rep.runs["zoh"].ratios(cfg.kc, ct.kb)
     out = [
         "The compiled controller keeps every state inside its bound over"
@@ -63,25 +66,31 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
         f" max|x_i|/kc_i = {rx[0]:.3f}, {rx[1]:.3f}, {rx[2]:.3f}; max|z_i|/kb_i = {rz[0]:.3f},"
         f" {rz[1]:.3f}, {rz[2]:.3f}. x2 comes closest because the reference's own speed peaks at"
         f" {cfg.reference.bounds[1] / cfg.kc[1]:.3f} kc2.",
-        "Along the continuous closed loop, with W* fitted by least squares to the visited states:"
+        "The certificate's identity (dV/dt along the true continuous closed loop equals the"
+        " derivation's exact prediction) holds to "
         + "; ".join(
-            f" {r.quantity} = {r.value:.3g} ({_result(r)})"
+            f"{r.value:.3g}"
             for r in rep.rows
-            if r.section.startswith("Lyapunov") and r.ok is not None
+            if r.section.startswith("Lyapunov") and "identity" in r.quantity
         )
-        + ".",
-        f"The constants are a = {A.a:.4g}, b = {A.b:.4g}, b/a = {A.b / A.a:.4g}:"
-        f" (45) bounds |z1| by"
-        f" {A.z1_bound_final:.6g} rad against kb1 = {A.kb1:.6g} rad, which is "
+        + " of max|dV/dt|: this is the check, and it fails for every misprint of (34). (37) and"
+        " (42) then hold for any W* by Young's inequality, so their margins are reported but are"
+        " not further evidence.",
+        f"With W* the minimiser of b and eps_bar_i proven over |x2| <= kc2, |x3| <= kc3:"
+        f" b = {best.b:.4g} (W* = 0: {K.choices['zero'].b:.4g}), of which eps_bar2^2/2 is"
+        f" {best.terms['eps_bar2^2/2'] / best.b:.0%} and tau2 |W2*|^2/2 and tau1 |W1*|^2/2"
+        f" {best.terms['(tau1 |W1*|^2 + tau2 |W2*|^2)/2'] / best.b:.0%}; a = {K.a:.4g} 1/s,"
+        f" b/a = {best.b_over_a:.4g}. (45) is "
         + (
-            "vacuous: the theorem's tracking bound says nothing here. b is dominated by"
-            f" eps_bar2 = {A.eps_bar[1]:.3g} ({len(cfg.rbf2.centres)} Gaussians cannot represent"
-            " phi2 along the run)"
-            " and by"
-            " |W*|^2 (a is only min(tau_i/sigma_i) = "
-            f"{min(ct.tau[0] / ct.sigma[0], ct.tau[1] / ct.sigma[1]):.3g} 1/s)."
-            if A.vacuous
-            else "below kb1."
+            "vacuous: its bound is kb1 itself. For it to bound |z1| by"
+            f" {K.requirement.fraction:g} kb1, b/a must be <= {K.requirement.b_over_a_max:.4g};"
+            f" the gain-free |W1*|^2/2 term keeps b >= {K.requirement.b1_floor:.4g} for any W1*,"
+            f" so min c_i would have to be >= {K.requirement.c_min_needed:.4g} 1/s (the config:"
+            f" {K.requirement.c_min:g}). More nodes do not help: b/a stays within"
+            f" {min(studied):.3g}-{max(studied):.3g} for"
+            f" {', '.join(sorted({str(r.nodes) for r in K.node_study}, key=int))} nodes."
+            if best.vacuous
+            else f"{best.z1_bound:.4g} rad against kb1 = {K.kb1:.4g} rad."
         ),
     ]
     m = rep.ts_map
@@ -252,6 +261,7 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
             "z1_bound_final": A.z1_bound_final,
             "kb1": A.kb1,
             "vacuous": A.vacuous,
+            "constants": A.constants.as_dict(),
         },
         "implementation": dataclasses.asdict(cfg.implementation),
         "ts_map": None

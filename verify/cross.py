@@ -32,7 +32,16 @@ STRICT = (
 # Functions of the test harness (start-up, semihosting, the replay and closed loops): excluded
 # when instructions are attributed to the controller. Not memcpy/memset: the runtime calls them.
 HARNESS = frozenset(
-    {"main", "reset_handler", "fault_handler", "strlen", "loop_run", "loop_run_model", "sim_rk4", "sim_steps", "sim_measure"}
+    {
+        "main",
+        "reset_handler",
+        "fault_handler",
+        "strlen",
+        "loop_run_model",
+        "sim_rk4",
+        "sim_steps",
+        "sim_measure",
+    }
     | {f"sh_{n}" for n in ("open", "read", "write", "close", "puts", "exit", "call")}
 )
 HEAP = ("malloc", "free", "calloc", "realloc", "_malloc_r", "_free_r", "_sbrk", "_sbrk_r")

@@ -294,7 +294,7 @@ def required_ts(cfg: config.Config, generated: Path, work: Path, t0: float) -> t
     try:
         data = json.loads(REPORT_JSON.read_text())
         if data["config_sha256"] == cfg.digest() and data["ts_map"] is not None:
-            return float(data["ts_map"]["largest_ts"][f"{d:g}"]), f"`make verify` ({REPORT_JSON})"
+            return float(data["ts_map"]["largest_ts"][f"{d:g}"]), f"`make verify`, {REPORT_JSON}"
     except (OSError, ValueError, KeyError, TypeError):
         pass
     _progress("sample-time map (no make verify report for this config): "
@@ -303,7 +303,7 @@ def required_ts(cfg: config.Config, generated: Path, work: Path, t0: float) -> t
     host_build.build(generated, cache)
     with cf.ProcessPoolExecutor() as ex:
         m = sampling.run_map(cfg, generated, cache, ex, sampling.REPORT_PLANTS, delays=(d,))
-    return m.largest_ts(d), "the sample-time map run by this command"
+    return m.largest_ts(d), "mapped by this command: no `make verify` report for this config"
 
 
 def meets(core: str, cycles: float, rate: float) -> str:
@@ -345,9 +345,10 @@ def markdown(
         f"an estimated **{m4f.cost.cycles_estimate:.0f} cycles** (Cortex-M4 TRM timings for "
         f"that mix, below), so **{rate / 1e3:.1f} kHz** sustainable with the core doing nothing "
         f"else ({rate_cpi1 / 1e3:.1f} kHz at one cycle per instruction). The sample-time "
-        f"map ({ts_source}: the largest Ts below which every grid point keeps every "
-        f"constraint with {delay:g} sample of computation delay, over the perturbed plants, "
-        f"{ts_max * 1e3:.4g} ms) requires **{required / 1e3:.3g} kHz**; the configured "
+        f"map ({ts_source}) puts the largest Ts below which every grid point keeps every "
+        f"constraint, with {delay:g} sample of computation delay and over its perturbed "
+        f"plants, at {ts_max * 1e3:.4g} ms: the controller needs **{required / 1e3:.3g} kHz** "
+        "or more. One sample of delay presumes the step finishes within Ts; the configured "
         f"Ts = {cfg.controller.Ts * 1e3:g} ms runs at {1 / cfg.controller.Ts / 1e3:g} kHz, "
         f"which takes {m4f.cost.cycles_estimate / (CLOCK_HZ * cfg.controller.Ts) * 100:.1f} % "
         "of the core.",

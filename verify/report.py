@@ -234,64 +234,76 @@ def build(
     rep.runs["continuous"] = cont
     A = lyapunov.analyse(ffi, lib, cfg, cont)
     rep.lyap = A
-    sec = "Lyapunov certificate along the continuous closed loop (true plant, continuous laws)"
-    scale = float(np.max(np.abs(A.Vdot)))
-    m37 = float(np.min(A.margin37) / scale)
-    rep.add(
-        sec,
-        "min (right side of (37) - dV/dt) / max|dV/dt|",
-        m37,
-        -tol.LYAPUNOV_MARGIN,
-        m37 >= -tol.LYAPUNOV_MARGIN,
-        sense="min",
+    sec = (
+        "Lyapunov certificate along the continuous closed loop (true plant, continuous laws,"
+        " W* the minimiser of b)"
     )
+    scale = float(np.max(np.abs(A.Vdot)))
     ident = float(np.max(np.abs(A.identity[A.unsaturated])) / scale)
     rep.add(
         sec,
-        "max |dV/dt - predicted| / max|dV/dt|",
+        "max |dV/dt - predicted| / max|dV/dt| (the identity: the regression check)",
         ident,
         tol.LYAPUNOV_IDENTITY,
         ident <= tol.LYAPUNOV_IDENTITY,
-        f"over {int(A.unsaturated.sum())} unsaturated samples",
+        f"over {int(A.unsaturated.sum())} unsaturated samples; catches every misprint of (34)",
     )
+    implied = "implied by the identity and Young's inequality for any W*: not a second check"
+    m37 = float(np.min(A.margin37) / scale)
+    rep.add(sec, "min (right side of (37) - dV/dt) / max|dV/dt|", m37, -tol.LYAPUNOV_MARGIN,
+            m37 >= -tol.LYAPUNOV_MARGIN, implied, sense="min")  # fmt: skip
     m42 = float(np.min(A.margin42) / max(scale, A.b))
-    rep.add(
-        sec,
-        "min (-aV + b - dV/dt) / max(|dV/dt|, b), i.e. (42)",
-        m42,
-        -tol.LYAPUNOV_MARGIN,
-        m42 >= -tol.LYAPUNOV_MARGIN,
-        sense="min",
-    )
-    rep.add(
-        sec,
-        "eps_bar1, eps_bar2 (sup |phi_i - W_i*^T S_i|)",
-        A.eps_bar[0],
-        None,
-        None,
-        f"eps_bar2 = {A.eps_bar[1]:.4g}",
-    )
-    rep.add(sec, "d_bar1, d_bar2", A.d_bar[0], None, None, f"d_bar2 = {A.d_bar[1]:.4g}")
-    rep.add(sec, "a = min(2c_i, tau_i/sigma_i)", A.a)
-    rep.add(sec, "b", A.b)
-    rep.add(sec, "b / a", A.b / A.a)
-    rep.add(
-        sec,
-        "(45) ultimate bound on |z1| [rad]",
-        A.z1_bound_final,
-        A.kb1,
-        None,
-        "VACUOUS: no smaller than kb1" if A.vacuous else "below kb1",
-    )
+    rep.add(sec, "min (-aV + b - dV/dt) / max(|dV/dt|, b), i.e. (42)", m42,
+            -tol.LYAPUNOV_MARGIN, m42 >= -tol.LYAPUNOV_MARGIN, implied, sense="min")  # fmt: skip
     ok45 = bool(np.all(np.abs(cont.z[:, 0]) <= A.z1_bound_t * (1 + 1e-12)))
+    over = int(np.sum(np.abs(cont.z[:, 0]) > A.z1_bound_t))
+    rep.add(sec, "samples where |z1| exceeds (45)", over, 0, ok45,
+            "vacuous bound: cannot fail here" if A.vacuous else "")  # fmt: skip
+    done("Lyapunov certificate")
+
+    K = A.constants
+    g1, g2 = K.grids
+    sec = (
+        "Constants of (42) and (45): eps_bar_i proven over the admissible box"
+        f" |x2| <= kc2, |x3| <= kc3 ({g1.describe()}; {g2.describe()})"
+    )
+    best, zero = K.choices["minimiser"], K.choices["zero"]
+    for term in best.terms:
+        rep.add(sec, f"b term {term}: W* minimising b", best.terms[term], None, None,
+                f"W* = 0: {zero.terms[term]:.4g}")  # fmt: skip
+    for ch in K.choices.values():
+        rep.add(
+            sec,
+            f"b with W* = {ch.name.replace('_', ' ')}",
+            ch.b,
+            None,
+            None,
+            f"eps_bar = {ch.eps_bar[0]:.4g}, {ch.eps_bar[1]:.4g}; |W1*| ="
+            f" {np.linalg.norm(ch.W1):.4g}, |W2*| = {np.linalg.norm(ch.W2):.4g}; b/a ="
+            f" {ch.b_over_a:.4g}; (45) {'VACUOUS' if ch.vacuous else f'{ch.z1_bound:.4g} rad'}",
+        )
+    rep.add(sec, "a = min(2 c_i, tau_i / sigma_i) [1/s]", K.a)
+    req = K.requirement
     rep.add(
         sec,
-        "samples where |z1| exceeds (45)",
-        int(np.sum(np.abs(cont.z[:, 0]) > A.z1_bound_t)),
-        0,
-        ok45,
+        f"largest b/a for which (45) bounds |z1| by {req.fraction:g} kb1",
+        req.b_over_a_max,
+        None,
+        None,
+        f"the minimiser gives {best.b_over_a:.4g}; since a <= 2 min c_i and b >="
+        f" {req.b1_floor:.4g} for any W1*, tau, sigma, min c_i would need to be >="
+        f" {req.c_min_needed:.4g} 1/s (the config's: {req.c_min:g}): necessary, not sufficient",
     )
-    done("Lyapunov certificate")
+    for r in K.node_study:
+        rep.add(
+            sec,
+            f"node study: {r.nodes} nodes per input, network 2 {r.layout} ({r.r2} nodes): b/a",
+            r.b_over_a,
+            None,
+            None,
+            f"eps_bar = {r.eps_bar[0]:.4g}, {r.eps_bar[1]:.4g};"
+            f" {'vacuous' if r.vacuous else f'(45) {r.z1_bound:.4g} rad'}",
+        )
 
     # -- sampled versus continuous -----------------------------------------------------------
     sec = "Sampled-data (Ts, ZOH, implementation model) versus continuous control"

@@ -2,7 +2,8 @@
  * the log-barrier and the comparison controller share one loop (ehs_sim.c), and the test
  * firmware runs the same loop on the target with the double or the float controller
  * (firmware/closed_loop.c). SIM_REAL is the controller's real type; the plant is double.
- * SIM_FN_CONT (continuous control) is instantiated only where it is defined.
+ * SIM_FN (the ideal loop) and SIM_FN_CONT (continuous control) are instantiated only where
+ * they are defined.
  *
  * SIM_FN_MODEL is the loop itself under an implementation model (ehs_sim.h): the controller
  * sees the state at t_k measured (noise added, then quantised), and its u_k reaches the plant
@@ -99,12 +100,14 @@ long SIM_FN_MODEL(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, lo
     return faults;
 }
 
+#ifdef SIM_FN /* the ideal loop, where it is wanted */
 long SIM_FN(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
             double *log, double *xmax)
 {
     double u_held = 0.0;
     return SIM_FN_MODEL(c, pp, x, &u_held, k0, n, substeps, NULL, log, xmax);
 }
+#endif
 
 #ifdef SIM_FN_CONT
 /* d/dt of (x, W1, W2) with the law evaluated at this very state and time (continuous

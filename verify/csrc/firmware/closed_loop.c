@@ -16,7 +16,6 @@
 #include "ehs_sim.h"
 #include "semihost.h"
 
-#define SIM_FN loop_run
 #define SIM_FN_MODEL loop_run_model
 #define SIM_CTRL_T CTRL(t)
 #define SIM_INPUT_T CTRL(input_t)
@@ -25,8 +24,6 @@
 #define SIM_REAL ctrl_real
 #define SIM_N1 CTRL_N1
 #define SIM_N2 CTRL_N2
-static long loop_run(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, int substeps,
-                     double *log, double *xmax);
 static long loop_run_model(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, long k0,
                            long n, int substeps, const ehs_sim_model_t *model, double *log,
                            double *xmax);
