@@ -170,3 +170,15 @@ def test_continuous_runs_refuse_an_implementation_model(cfg, clib):
         simulate.closed_loop(
             ffi, lib, cfg, duration=0.01, continuous=True, implementation=dataclasses.replace(IDEAL)
         )
+
+
+def test_stop_on_fault_ends_the_run_at_its_first_fault(cfg, clib):
+    ffi, lib = clib
+    slow = constraints.with_plant_step(constraints.with_controller(cfg, Ts=1e-4))
+    full = simulate.closed_loop(ffi, lib, slow, duration=1.0)
+    cut = simulate.closed_loop(ffi, lib, slow, duration=1.0, stop_on_fault=True)
+    first = int(np.argmax(full.status < 0))
+    assert full.faults > 1 and len(cut.t) == first + 1 and cut.faults == 1
+    np.testing.assert_array_equal(cut.x, full.x[: first + 1])
+    assert cut.status[-1] < 0 and np.all(cut.status[:-1] >= 0)
+    assert not constraints.constraints_held(slow, cut)[0]

@@ -122,6 +122,7 @@ class Task:
     scenario: Scenario
     libraries: tuple[tuple[str, str], ...]  # (library name, generated folder)
     cache: str
+    stop_on_fault: bool = False  # end the run at its first fault (its figures up to there)
 
 
 @dataclass(frozen=True)
@@ -150,11 +151,10 @@ def run(task: Task) -> Outcome:
     yd = reference_signal(cfg, np.arange(n) * cfg.controller.Ts)
     tr = simulate.closed_loop(
         ffi, lib, cfg, barrier=v.barrier, x0=x0, plant=param_values(cfg.plant),
-        reference=yd, adapt=v.adapt,
+        reference=yd, adapt=v.adapt, stop_on_fault=task.stop_on_fault,
     )  # fmt: skip
     bad = np.nonzero(tr.status < 0)[0]
-    late = tr.t > SETTLE
-    z1 = tr.z[late, 0]
+    z1 = tr.z[tr.t > SETTLE, 0] if tr.t[-1] > SETTLE else np.full(1, np.nan)
     with np.errstate(invalid="ignore"):
         rx, _ = tr.ratios(cfg.kc, cfg.controller.kb)
     margin = -np.inf if np.isnan(rx).any() else float(1 - rx.max())
@@ -183,12 +183,16 @@ def normalised_build(cfg: Config, cache: Path) -> Path:
     return folder
 
 
-def _run_all(cfg, generated, cache, executor, pairs, progress=None) -> list[Outcome]:
+def _run_all(
+    cfg, generated, cache, executor, pairs, progress=None, stop_on_fault=False
+) -> list[Outcome]:
     libs = (
         ("generated", str(Path(generated).resolve())),
         ("normalised", str(normalised_build(cfg, cache))),
     )
-    futures = [executor.submit(run, Task(cfg, v, sc, libs, str(cache))) for v, sc in pairs]
+    futures = [
+        executor.submit(run, Task(cfg, v, sc, libs, str(cache), stop_on_fault)) for v, sc in pairs
+    ]
     for k, _ in enumerate(cf.as_completed(futures), 1):
         if progress is not None:
             progress(k, len(futures))
@@ -268,7 +272,8 @@ def search(
     pairs = [
         (v, sc) for sc in scenarios for v in ("derived", "normalised quadratic", "adaptation off")
     ]
-    outs = _run_all(cfg, generated, cache, executor, pairs, progress)
+    # a run that faults has broken a constraint: nothing after its first fault is needed
+    outs = _run_all(cfg, generated, cache, executor, pairs, progress, stop_on_fault=True)
     by = {(o.variant, o.scenario): o for o in outs}
     barrier, adapt, best = [], [], -np.inf
     for sc in scenarios:

@@ -108,7 +108,7 @@ def run_point(task: Task) -> Point:
     cfg = with_implementation(cfg, delay=task.delay)
     ffi, lib = build.shared(task.generated, task.cache)
     pp = param_values(PLANTS[task.plant](cfg.plant))
-    tr = simulate.closed_loop(ffi, lib, cfg, plant=pp)
+    tr = simulate.closed_loop(ffi, lib, cfg, plant=pp, stop_on_fault=True)
     held, margin = constraints_held(cfg, tr)
     return Point(
         task.plant, task.Ts, task.delay, held, margin, tr.faults, int(np.sum(tr.status == 1)),

@@ -135,6 +135,7 @@ def closed_loop(
     hold=None,
     reference=None,
     adapt: bool = True,
+    stop_on_fault: bool = False,
     u_held: float = 0.0,
 ) -> Trajectory:
     """Run the C closed loop for ``duration`` seconds (default: the config's).
@@ -167,6 +168,9 @@ def closed_loop(
     adapt : bool
         False: the weights are put back after every step (adaptation off; the law still uses
         them).
+    stop_on_fault : bool
+        End the run at the first sample with an error status (the trajectory then holds the
+        samples up to and including it): for runs that only ask whether every constraint held.
     u_held : float
         [V] the voltage applied until the first sample's u arrives (with a delay); pass the
         previous run's ``Trajectory.u_held`` to continue it.
@@ -195,9 +199,11 @@ def closed_loop(
             and implementation is None
             and reference is None
             and adapt
+            and not stop_on_fault
         ):
             raise ValueError(
-                "implementation, noise, hold, reference and adapt apply to the sampled loop,"
+                "implementation, noise, hold, reference, adapt and stop_on_fault apply to the"
+                " sampled loop,"
                 " not continuous=True"
             )
         faults = getattr(lib, fn + "_continuous")(
@@ -217,8 +223,13 @@ def closed_loop(
     ]
     model.noise, model.hold, model.reference = keep
     model.freeze_weights = int(not adapt)
+    model.stop_on_fault = int(stop_on_fault)
     held = ffi.new("double *", float(u_held))
     faults = getattr(lib, fn + "_model")(
         *head, held, int(start), n, cfg.simulation.substeps, model, *tail
     )
+    if stop_on_fault:
+        ran = np.isnan(log[:, 0])
+        if ran.any():
+            log = log[: int(np.argmax(ran))]
     return from_log(log, r1, x, xmax, int(faults), held[0])

@@ -34,7 +34,9 @@ long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, 
  *             advances its weights by its own Ts), or NULL; without it t_k = (k0 + k) Ts
  * reference:  n rows of 4, y_d and its first three derivatives at the samples, in place of
  *             the generated ehs_reference(t), or NULL (the plant never reads y_d)
- * freeze_weights: nonzero: the weights are put back after every step (adaptation off) */
+ * freeze_weights: nonzero: the weights are put back after every step (adaptation off)
+ * stop_on_fault:  nonzero: the run ends after the first sample with an error status; the
+ *             log rows after it get t = NaN (and x is the state at that sample's end) */
 typedef struct {
     double delay;
     double resolution[3];
@@ -42,6 +44,7 @@ typedef struct {
     const double *hold;
     const double *reference;
     int freeze_weights;
+    int stop_on_fault;
 } ehs_sim_model_t;
 
 /* The loop under a model (NULL: the ideal one). u_held: in/out, the voltage applied at the

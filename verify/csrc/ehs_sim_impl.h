@@ -96,6 +96,10 @@ long SIM_FN_MODEL(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, lo
         if (d < H) sim_rk4(x, u, t + d, H - d, sim_steps(H - d, H, substeps), pp, xmax);
         *u_held = u;
         if (hold) t_held += hold[k];
+        if (status < 0 && model && model->stop_on_fault) {
+            for (++k; k < n; ++k) log[k * width] = NAN;
+            break;
+        }
     }
     return faults;
 }

@@ -38,7 +38,7 @@ int main(void)
 {
     CTRL(params_t) p;
     double pp[EHS_PLANT_NP], x[3], xmax[3] = {0.0, 0.0, 0.0}, u_held = 0.0;
-    ehs_sim_model_t model = {0.0, {0.0, 0.0, 0.0}, NULL, NULL, NULL, 0};
+    ehs_sim_model_t model = {0.0, {0.0, 0.0, 0.0}, NULL, NULL, NULL, 0, 0};
     uint32_t n, substeps, done;
     int32_t faults = 0;
     int in = sh_open("loop.in", 0), out = sh_open("loop.out", 1);
