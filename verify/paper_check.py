@@ -13,7 +13,21 @@ time derivatives by ``sympy.diff``), and for every row:
   the vocabulary derivation is the one that is compiled.
 
 Claims (inequalities, bounds, bases) are judged by named checks, some along a simulated run;
-each misprint of (34) is built as C by the core toolchain and simulated.
+each misprint of (34) is built as C by the core toolchain and simulated, and compared sample by
+sample with the derived law along the same run (max |delta u|, max |delta z1|).
+
+Around the equations:
+
+- units (``verify/units.py`` over ``verify/data/units.toml``): every symbol of Tables 1-2, the
+  text, Section 4 and the config, every term of the model, of the printed (13)-(52), of the
+  derived laws and of the claims, by dimensional analysis (:func:`check_units`);
+- the premises (``verify/data/assumptions.toml``): every signal the derived law's graph reads,
+  found from the graph, against the Assumptions and statements that cover it
+  (:func:`check_signals`);
+- the theorem's constants kc_i >= kb_i + B_{i-1} (:func:`theorem_constants`; the proven sups
+  come from ``verify/bounds.py`` through :func:`proven_bounds` where it provides them);
+- the prose (``verify/data/paper_text.toml``): symbols the text names differently from the
+  equations, each with computed evidence where there is any (:func:`check_text`).
 """
 
 from __future__ import annotations
@@ -29,9 +43,12 @@ import sympy as sp
 from codegen.backstepping import derive, kernel_params
 from codegen.config import Config
 from codegen.rbf import basis1, basis2
+from verify import units
 from verify.points import Points
 
 DATA = Path(__file__).with_name("data") / "paper_equations.toml"
+ASSUMPTIONS = DATA.with_name("assumptions.toml")
+TEXT = DATA.with_name("paper_text.toml")
 
 S = sp.symbols
 x1, x2, x3, yd, yd1, yd2, yd3 = S("x1 x2 x3 yd yd1 yd2 yd3")
@@ -143,6 +160,10 @@ class Row:
     status: str  # "consistent", "differs", or a claim's verdict
     evidence: str
     note: str = ""
+    # simulated variants only: against the derived law along the same run
+    delta_u: float | None = None  # max_k |u_variant - u_derived| [V]
+    delta_z1: float | None = None  # max_k |z1_variant - z1_derived| [rad]
+    t_fault: float | None = None  # [s] first sample with an error status, None if none
 
 
 def load_equations(path: Path = DATA) -> list[dict]:
@@ -452,52 +473,737 @@ def validate_against_graph(cfg: Config, pts: Points) -> dict[str, float]:
     return errors
 
 
-def simulate_printed(cfg: Config, cache: Path | None = None, only=None) -> list[Row]:
-    """Each misprint of (34), built as C by the core toolchain and run in the closed loop
-    (``only``: a subset of the variant labels)."""
+# ---------------------------------------------------------------------------------------------
+# Units: verify/units.py over verify/data/units.toml, the printed rows and the derived laws.
+
+DERIVED_FOR_UNITS = ("alpha1", "alpha2", "dW1", "dalpha2", "Xi", "u", "dW2", "dV")
+
+# Failing unit checks that share one cause, and that cause (shown only for rows that fail).
+UNIT_CAUSES = {
+    "young": (
+        "Young's inequality with weight 1 (ab <= a^2/2 + b^2/2) adds a^2/2 and b^2/2, which have"
+        " different units unless a and b do: the robust terms -xi2 of alpha2, -xi3 of u, the"
+        " (d alpha2/dx2)^2 terms of Xi, and eps-bar^2, d-bar^2, |W1*|^2/2 of (37)-(42). The"
+        " weight 1 stands for a quantity of units [a]/[b] (1 s^3 for xi2 eps1 in alpha2, in SI"
+        " with radians); in other units (degrees, x3 as a pressure) the same law is a"
+        " different controller. The derived law (and the C) keeps these terms as the paper has"
+        " them; ab <= a^2/(2k) + k b^2/2 with k of units [a]/[b] would be dimensionally"
+        " consistent, and k is a design parameter the paper leaves implicit",
+        {
+            "(24)",
+            "(49)",
+            "(34u)",
+            "(50u)",
+            "(34Xi)",
+            "(50Xi)",
+            "(37)",
+            "(39)",
+            "(42) b",
+            "derived alpha2",
+            "derived Xi",
+            "derived u",
+        },
+    ),
+    "xi-w1": (
+        "(34) prints (d alpha2/d W1) W1 where d alpha2/dt needs (d alpha2/d W1) dW1/dt: the"
+        " printed term lacks a 1/s",
+        {"(34Xi)"},
+    ),
+    "vector-width": (
+        "one width (or one centre) for the vector input Z2 = [x2, x3] adds (x2 - o)^2 [s^-2]"
+        " to (x3 - o)^2 [s^-4]: (11) needs a width per component (as codegen.rbf.basis2 has)",
+        {"(11) Z2", "(47)"},
+    ),
+    "x3-as-PL": (
+        "(7) writes the leakage term of dPL/dt (Pa/s) in dx3/dt: the factor Dm/J is missing",
+        {"(7)"},
+    ),
+    "V-dot": ("(42) prints V for dV/dt: V is a pure number, aV has units 1/s", {"(42)"}),
+    "no-dot": ("(6) prints x1 = x2 for dx1/dt = x2", {"(6a) printed"}),
+}
+
+
+def unit_equations(equations: list[dict] | None = None) -> list[units.Equation]:
+    """The printed (13)-(52) (expression rows of paper_equations.toml) and the derived laws
+    (:func:`derivation`, as compiled), as equations for :func:`verify.units.check`."""
+    eqs = equations or load_equations()
+    out = [
+        units.Equation(
+            f"({e['id']})",
+            f"({e['id']}) as printed",
+            f"{e['quantity']} = {e['printed']}",
+            "printed",
+            e.get("note", ""),
+        )
+        for e in eqs
+        if e.get("kind", "expression") == "expression"
+    ]
+    d, _ = derivation()
+    out += [
+        units.Equation(
+            f"derived {k}",
+            "the derivation, as codegen compiles it",
+            f"{k} = {sp.sstr(d[k])}",
+            "derived",
+        )
+        for k in DERIVED_FOR_UNITS
+    ]
+    return out
+
+
+def check_units(table: units.Table | None = None, equations: list[dict] | None = None):
+    """Dimensional analysis of everything: a :class:`verify.units.Result`."""
+    return units.check(table or units.load(), unit_equations(equations))
+
+
+# ---------------------------------------------------------------------------------------------
+# The premises: every signal the derived law reads against what the paper assumes of it.
+
+KINDS = ("assumption", "stated", "implicit", "conclusion")  # best first
+
+
+@dataclass(frozen=True)
+class Need:
+    property: str
+    premises: tuple[str, ...]  # ids of the premises covering it
+    kind: str  # the best kind among them, or "none"
+
+
+@dataclass(frozen=True)
+class SignalRow:
+    signal: str
+    what: str
+    read_by: str  # outputs of the law's graph that read it, or "step", "proof", ...
+    needs: tuple[Need, ...]
+    status: str  # covered | implicit | conclusion | uncovered | unlisted | not read
+    evidence: str = ""
+
+
+def law_signals(cfg: Config) -> dict[str, tuple[str, ...]]:
+    """Every input of the derived law's graph -> the outputs (u, dW1, dW2) that depend on it.
+
+    Inputs: x1..x3, yd0..yd3 (y_d and its derivatives), W1, W2 (each network's weights as one
+    signal) and the kernel parameters by their names (``KERNEL_PARAM_NAMES``).
+    """
+    from codegen.backstepping import KERNEL_PARAM_NAMES
+
+    law = derive(cfg)
+    outs = {"u": law.u, "dW1": law.dW[0], "dW2": law.dW[1]}
+    ins = {f"x{i + 1}": law.x[i] for i in range(3)}
+    ins |= {f"yd{k}": law.yd[k] for k in range(law.yd.numel())}
+    ins |= {"W1": law.weights[0], "W2": law.weights[1]}
+    ins |= {name: law.k[j] for j, name in enumerate(KERNEL_PARAM_NAMES)}
+    return {
+        name: tuple(o for o, e in outs.items() if ca.depends_on(e, sym))
+        for name, sym in ins.items()
+    }
+
+
+def load_premises(path: Path = ASSUMPTIONS) -> dict:
+    return tomllib.loads(path.read_text())
+
+
+def check_signals(cfg: Config, data: dict | None = None) -> list[SignalRow]:
+    """A row per signal: what the argument needs of it and which premise covers each need.
+
+    The signals the law reads are found from its CasADi graph (:func:`law_signals`); the others
+    (read by the C step, by the implementation model, or only by the proof) are listed in the
+    data. A read signal without an entry is "unlisted"; an entry the graph no longer reads is
+    "not read".
+    """
+    data = data if data is not None else load_premises()
+    read = law_signals(cfg)
+    covers: dict[tuple[str, str], list[tuple[str, str]]] = {}
+    for p in data.get("premise", []):
+        if p["kind"] not in KINDS:
+            raise ValueError(f"premise {p['id']!r}: kind {p['kind']!r} not one of {KINDS}")
+        for pair in p.get("covers", []):
+            sig, _, prop = pair.partition(":")
+            covers.setdefault((sig, prop), []).append((p["id"], p["kind"]))
+    notes = {p["id"]: p["note"] for p in data.get("premise", []) if p.get("note")}
+    evidence = _signal_evidence(cfg)
+    rows = []
+    listed = {s["name"]: s for s in data.get("signal", [])}
+    for name in [*read, *(n for n in listed if n not in read)]:
+        s = listed.get(name)
+        if s is None:
+            rows.append(
+                SignalRow(
+                    name,
+                    "",
+                    ", ".join(read[name]),
+                    (),
+                    "unlisted",
+                    "the law reads it; verify/data/assumptions.toml has no entry",
+                )
+            )
+            continue
+        needs = []
+        for prop in s["needs"]:
+            by = covers.get((name, prop), [])
+            kind = min((k for _, k in by), key=KINDS.index, default="none")
+            needs.append(Need(prop, tuple(i for i, _ in by), kind))
+        kinds = {n.kind for n in needs}
+        if name in read and not read[name]:
+            status = "not read"
+        elif name not in read and s.get("read_by") is None:
+            status = "not read"
+        elif "none" in kinds:
+            status = "uncovered"
+        elif "conclusion" in kinds:
+            status = "conclusion"
+        elif "implicit" in kinds:
+            status = "implicit"
+        else:
+            status = "covered"
+        ev = [evidence.get(name, "")]
+        ev += [notes[i] for n in needs for i in n.premises if i in notes]
+        rows.append(
+            SignalRow(
+                name,
+                s.get("what", ""),
+                ", ".join(read[name]) if name in read else s.get("read_by", ""),
+                tuple(needs),
+                status,
+                "; ".join(dict.fromkeys(e for e in ev if e)),
+            )
+        )
+    return rows
+
+
+def _signal_evidence(cfg: Config) -> dict[str, str]:
+    """Computed facts about the config's signals, shown beside the coverage."""
+    A = cfg.reference.bounds
+    pl, ct = cfg.plant, cfg.controller
+    d = pl.disturbance
+    x3_ps = pl.x3_of_supply
+    ev = {
+        "yd0": f"the config's |y_d| <= A0 = {np.degrees(A[0]):.4g} deg < kc1 ="
+        f" {np.degrees(cfg.kc[0]):.4g} deg",
+        "yd1": f"A1 = {A[1]:.4g} rad/s",
+        "yd2": f"A2 = {A[2]:.4g} rad/s^2",
+        "yd3": f"Assumption 1 bounds y_d^(i) for i = 1, 2 only; the config's sinusoid has"
+        f" |y_d'''| <= A3 = {A[3]:.4g} rad/s^3, so the premise holds here without being stated",
+        "x3": f"|x3| < kc3 = {cfg.kc[2]:.5g} rad/s^2 keeps J x3/Dm ="
+        f" {pl.J * cfg.kc[2] / pl.Dm / 1e6:.3g}"
+        f" MPa < Ps = {pl.Ps / 1e6:g} MPa (g defined up to x3 = {x3_ps:.5g}); the printed"
+        " kc3 = 18000 does not (Numbers)",
+        "W1": f"W1(0) = {list(cfg.initial.W1)}",
+        "W2": f"W2(0) = {list(cfg.initial.W2)}",
+        "Ts": f"Ts = {ct.Ts:g} s (configs only)",
+        "u_max": f"u_max = {ct.u_max:g} V (configs only)",
+        "d1": f"the config's torque disturbance amplitude {d.torque_amplitude:g} N m",
+        "d2": f"the config's flow disturbance amplitude {d.flow_amplitude:g} m^3/s",
+        "phi2": "F is stated continuous (after (1)); Q_t is not; the config's Q_t is a"
+        " polynomial in PL",
+        "g0": "the nominal g of the law equals the simulated plant's in the default runs",
+    }
+    im = getattr(cfg, "implementation", None)
+    if im is not None:
+        ev["delay"] = f"delay = {im.delay:g} Ts in the config's implementation model"
+    return ev
+
+
+# ---------------------------------------------------------------------------------------------
+# The theorem's constants: kc1 = kb1 + A0, kc_i >= kb_i + B_{i-1} with B_{i-1} = sup|alpha_{i-1}|.
+
+
+def proven_bounds(cfg: Config, seconds: float = 20.0) -> dict | None:
+    """The hook to verify/bounds.py: sup|alpha1|, sup|alpha2|, sup|u| proven over a box.
+
+    Returns ``{"B1" | "B2" | "u": (lower_found, upper_proven, set), "rho": rho}`` from
+    ``verify.bounds.prove(cfg, seconds=...)``: B1, B2 over the theorem's set ``S(rho)``
+    (``|z_i| <= rho kb_i``, Assumption 1's reference bounds, the derived weight box; x
+    unconstrained), sup|u| over ``S(rho) & K`` (where the C runs; on ``S(rho)`` alone g can be
+    undefined). None where verify/bounds.py or its ``prove`` is absent: the report then keeps
+    the analytic and visited values and says the proven column is empty.
+    """
+    try:
+        from verify import bounds
+    except ImportError:
+        return None
+    prove = getattr(bounds, "prove", None)
+    if prove is None:
+        return None
+    proof = prove(cfg, seconds=seconds)
+    S, SK = proof.regions
+    out: dict = {"rho": proof.rho}
+    for key, quantity, reg in (
+        ("B1", "sup|alpha1|", S),
+        ("B2", "sup|alpha2|", S),
+        ("u", "sup|u|", SK),
+    ):
+        b = proof.bound(quantity, reg.name)
+        where = f"{reg.name} ({b.set_description})"
+        out[key] = (
+            b.lower_found,
+            b.upper_proven,
+            where + ("" if b.converged else ", not converged"),
+        )
+    return out
+
+
+def _against(kc: float, kb: float, lo: float, hi: float, rel_tol: float = 1e-12) -> str:
+    """kc >= kb + B for B in [lo, hi]: "consistent", "differs", or "undecided"."""
+    allowed = kc * (1 + rel_tol)
+    if np.isfinite(hi) and kb + hi <= allowed:
+        return "consistent"
+    if np.isfinite(lo) and kb + lo > allowed:
+        return "differs"
+    return "undecided"
+
+
+def theorem_constants(cfg: Config, visited=None, proven=None) -> list[Row]:
+    """The proof's kc1 = kb1 + A0 and kc_i >= kb_i + B_{i-1} (i = 2, 3) for the config.
+
+    B1 = sup|alpha1| = A1 + c1 kb1 exactly over {|z1| < kb1, |y_d'| <= A1} (alpha1 = y_d' -
+    c1 z1 is linear in independent variables; the sup is approached, not attained), and
+    A1 + c1 rho kb1 over |z1| <= rho kb1. B2 = sup|alpha2| is infinite over the open barrier
+    set: at z1 = 0 every term of alpha2 is bounded except -z2/(kb2^2 - z2^2), which grows
+    without bound as |z2| -> kb2; finite B2 exist only on closed sub-boxes (``proven``, from
+    :func:`proven_bounds`: ``{"B1" | "B2" | "u": (lower, upper, set), "rho": rho}``).
+    ``visited`` (a Trajectory) gives max|alpha_i| along a run, alpha1 = x2 - z2, alpha2 =
+    x3 - z3, and max|u|: visited states, not bounds. kc_i >= kb_i + B uses the full kb_i, as
+    verify/bounds.theorem_check does.
+    """
+    ct = cfg.controller
+    A = cfg.reference.bounds
+    kb, kc, c = ct.kb, cfg.kc, ct.c
+    proven = proven or {}
+    rho = proven.get("rho")
+    rows = []
+
+    def pv(name):
+        if name not in proven:
+            return "proven: none (verify.bounds.prove not available)"
+        lo, hi, box = proven[name]
+        return f"proven over {box}: sup in [{lo:.7g}, {hi:.7g}]"
+
+    def seen(i):
+        if visited is None:
+            return ""
+        ok = visited.status >= 0
+        a = visited.x[ok, i] - visited.z[ok, i]
+        return f"; visited along the derived run: max|alpha{i}| = {np.abs(a).max():.6g}"
+
+    rows.append(
+        Row(
+            "Theorem 1",
+            "kc1 = kb1 + A0",
+            f"kc1 = {kc[0]:.6g} rad",
+            _against(kc[0], kb[0], A[0], A[0]),
+            f"kb1 + A0 = {kb[0]:.6g} + {A[0]:.6g} = {kb[0] + A[0]:.6g} rad",
+        )
+    )
+    B1 = A[1] + c[0] * kb[0]
+    closed = (
+        ""
+        if rho is None
+        else f"; A1 + c1 rho kb1 at rho = {rho:g}: {A[1] + c[0] * rho * kb[0]:.7g}"
+    )
+    rows.append(
+        Row(
+            "Theorem 1",
+            "B1 = sup|alpha1|",
+            f"B1 = {B1:.6g} rad/s",
+            "consistent",
+            f"A1 + c1 kb1 = {A[1]:.6g} + {c[0] * kb[0]:.6g}, exact over |z1| < kb1 (analytic)"
+            f"{closed}; {pv('B1')}" + seen(1),
+        )
+    )
+    lo1, hi1, box1 = proven.get("B1", (B1, B1, "|z1| < kb1 (analytic)"))
+    st = _against(kc[1], kb[1], lo1, hi1)
+    rows.append(
+        Row(
+            "Theorem 1",
+            "kc2 >= kb2 + B1",
+            f"kc2 = {kc[1]:.6g} rad/s",
+            st,
+            f"kb2 + B1 in [{kb[1] + lo1:.6g}, {kb[1] + hi1:.6g}] rad/s with B1 over {box1}: the"
+            f" barrier on z2 {'implies' if st == 'consistent' else 'does not imply'} |x2| < kc2",
+        )
+    )
+    rows.append(
+        Row(
+            "Theorem 1",
+            "B2 = sup|alpha2|",
+            "inf over |z_i| < kb_i" + ("" if "B2" not in proven else "; finite on the proven box"),
+            "differs" if "B2" not in proven else "consistent",
+            "unbounded over the open barrier set (analytic: -z2/(kb2^2 - z2^2) as"
+            f" |z2| -> kb2); {pv('B2')}" + seen(2),
+        )
+    )
+    if "B2" in proven:
+        lo2, hi2, box2 = proven["B2"]
+        rows.append(
+            Row(
+                "Theorem 1",
+                "kc3 >= kb3 + B2",
+                f"kc3 = {kc[2]:.6g} rad/s^2",
+                _against(kc[2], kb[2], lo2, hi2),
+                f"kb3 + B2 in [{kb[2] + lo2:.6g}, {kb[2] + hi2:.6g}] with B2 over {box2}",
+            )
+        )
+    else:
+        rows.append(
+            Row(
+                "Theorem 1",
+                "kc3 >= kb3 + B2",
+                f"kc3 = {kc[2]:.6g} rad/s^2",
+                "differs",
+                "B2 is infinite over the open barrier set; a proven B2 on a sub-box is"
+                " verify/bounds.py's to give (proven_bounds)",
+            )
+        )
+    u_seen = (
+        ""
+        if visited is None
+        else f"; visited (applied, saturated at u_max): max|u| = {np.abs(visited.u).max():.4g} V"
+    )
+    rows.append(
+        Row(
+            "Theorem 1",
+            "sup|u|",
+            "the paper reports |u| <= 3 V along its run",
+            "proven" if "u" in proven else "open",
+            pv("u") + " V, the unsaturated law" + u_seen,
+        )
+    )
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------
+# The prose: symbols the text names differently from the equations.
+
+
+def load_text(path: Path = TEXT) -> list[dict]:
+    return tomllib.loads(path.read_text())["text"]
+
+
+def check_text(
+    expr_rows: list[Row],
+    claim_rows: list[Row],
+    number_rows: list[Row],
+    unit_result,
+    paper: str | None = None,
+    entries: list[dict] | None = None,
+) -> list[Row]:
+    """A row per misnaming of the prose, its computed evidence checked.
+
+    Each entry's ``confirm`` items must hold ("units_fail:(7)", "expr_differs:50u", ...): the
+    row is "confirmed" when all do, "NOT confirmed" when one does not (the data or the tool is
+    wrong), "text" when the evidence is the text alone, "consistent" for a symbol checked and
+    found named right. With ``paper`` (the paper's markdown) each quote must occur in it.
+    """
+    entries = entries if entries is not None else load_text()
+    by = {
+        "expr": {r.id: r.status for r in expr_rows},
+        "claim": {r.id: r.status for r in claim_rows},
+        "number": {r.id: r.status for r in number_rows},
+    }
+    eq_ok = {e.id: e.ok for e in unit_result.equations}
+    misprints = {m.symbol: m for m in unit_result.misprints}
+
+    def holds(item: str) -> tuple[bool, str]:
+        check_, _, key = item.partition(":")
+        table = {
+            "units_fail": lambda: (eq_ok[key] is False, f"units of {key} fail"),
+            "units_pass": lambda: (eq_ok[key] is True, f"units of {key} hold"),
+            "expr_differs": lambda: (by["expr"][key] == "differs", f"({key}) differs"),
+            "expr_consistent": lambda: (by["expr"][key] == "consistent", f"({key}) consistent"),
+            "claim_differs": lambda: (by["claim"][key] == "differs", f"claim ({key}) differs"),
+            "number_differs": lambda: (by["number"][key] == "differs", f"number {key} differs"),
+            "misprint": lambda: (
+                bool(misprints[key].breaks),
+                f"{key} as printed breaks {', '.join(misprints[key].breaks)}",
+            ),
+        }
+        if check_ not in table:
+            raise ValueError(f"confirm {item!r}: unknown check {check_!r}")
+        try:
+            return table[check_]()
+        except KeyError:
+            raise ValueError(f"confirm {item!r}: no such row {key!r}") from None
+
+    rows = []
+    for e in entries:
+        results = [holds(c) for c in e.get("confirm", [])]
+        bad = [t for ok, t in results if not ok]
+        if e["kind"] == "consistent":
+            status = "consistent" if not bad else "NOT confirmed"
+        elif not results:
+            status = "text"
+        else:
+            status = "confirmed" if not bad else "NOT confirmed"
+        evidence = f"defined: {e['defined']}; read as: {e['reading']}"
+        if results:
+            evidence += "; computed: " + "; ".join(
+                t if ok else f"expected but not found: {t}" for ok, t in results
+            )
+        if paper is not None:
+            found = e["quote"] in paper
+            evidence += "; quote found in the paper" if found else "; QUOTE NOT FOUND in the paper"
+            if not found:
+                status = "NOT confirmed"
+        rows.append(Row(e["location"], e["kind"], e["printed"], status, evidence, e["id"]))
+    return rows
+
+
+VARIANTS = ("derived", "Xi sign as printed", "W1 for dW1/dt", "no y_d''' term", "(34) as printed")
+
+
+def _variant_forms() -> dict:
+    from codegen.backstepping import PRINTED, Form
+
+    return dict(
+        zip(
+            VARIANTS,
+            (
+                Form(),
+                Form(xi_sign=-1),
+                Form(weights_by_rate=False),
+                Form(top_reference=False),
+                PRINTED,
+            ),
+            strict=True,
+        )
+    )
+
+
+def _prebuild(generated: str, cache: str | None) -> str:
+    """Compile one variant into the cache (in a worker process; the parent then loads it)."""
+    from verify import build
+
+    build.build(generated, cache)
+    return generated
+
+
+def _first_fault(tr, lib, cfg: Config) -> tuple[int | None, str]:
+    from verify import simulate
+
+    bad = np.nonzero(tr.status < 0)[0]
+    if not len(bad):
+        return None, ""
+    k, code = int(bad[0]), int(tr.status[bad[0]])
+    name = simulate.status_names(lib).get(code, "?")
+    what = f"first fault {name} (status {code}) at t = {tr.t[k] * 1e3:.3g} ms"
+    if name == "ERR_STATE":
+        over = np.abs(tr.x[k]) / np.asarray(cfg.kc)
+        i = int(np.argmax(over))
+        what += f" (|x{i + 1}|/kc{i + 1} = {over[i]:.3g})"
+    return k, what
+
+
+def compare_runs(ref, tr) -> dict[str, float]:
+    """Sample-by-sample differences of two runs of one scenario (same instants and reference).
+
+    z1 is taken as x1 - y_d from the logged state and reference (the C reports z = 0 on a
+    fault), so a faulted run is compared on what it did. Returns max|delta u| [V] with its
+    time [s] and max|delta z1| [rad] with its time, over the whole run.
+    """
+    if ref.t.shape != tr.t.shape or not np.array_equal(ref.t, tr.t):
+        raise ValueError("compare_runs: the runs are not sampled at the same instants")
+    if not np.array_equal(ref.yd, tr.yd):
+        raise ValueError("compare_runs: the runs do not follow the same reference")
+    du = np.abs(tr.u - ref.u)
+    dz = np.abs((tr.x[:, 0] - tr.yd[:, 0]) - (ref.x[:, 0] - ref.yd[:, 0]))
+    ku, kz = int(np.argmax(du)), int(np.argmax(dz))
+    return {
+        "du": float(du[ku]),
+        "t_du": float(tr.t[ku]),
+        "dz1": float(dz[kz]),
+        "t_dz1": float(tr.t[kz]),
+    }
+
+
+def simulate_printed(
+    cfg: Config,
+    cache: Path | None = None,
+    only=None,
+    duration: float | None = None,
+    workers: int | None = None,
+) -> list[Row]:
+    """Each misprint of (34), built as C by the core toolchain and run in the closed loop.
+
+    Every variant runs the same scenario as the derived law (``simulate.closed_loop`` with the
+    config's defaults: initial state, reference, implementation model) and is compared with a
+    derived run sample by sample (:func:`compare_runs`): ``Row.delta_u``, ``Row.delta_z1``,
+    ``Row.t_fault``. The "derived" row is a second, independent run of the derived build, so
+    its deltas are exactly 0 when the simulation is deterministic and the comparison aligned.
+
+    Parameters
+    ----------
+    only : iterable of str, optional
+        A subset of :data:`VARIANTS` (the derived reference run is made regardless).
+    duration : float, optional
+        [s] shorter runs than the config's (tests).
+    workers : int, optional
+        Processes compiling the variants in parallel (default one per CPU, at most one per
+        variant); 1 compiles in this process only.
+    """
+    import os
     import tempfile
 
     from codegen import emit
-    from codegen.backstepping import PRINTED, Form
     from verify import build, simulate
 
-    variants = {
-        "derived": Form(),
-        "Xi sign as printed": Form(xi_sign=-1),
-        "W1 for dW1/dt": Form(weights_by_rate=False),
-        "no y_d''' term": Form(top_reference=False),
-        "(34) as printed": PRINTED,
-    }
+    unknown = set(only or ()) - set(VARIANTS)
+    if unknown:
+        raise ValueError(f"only = {sorted(unknown)}: not variants ({', '.join(VARIANTS)})")
+    forms = _variant_forms()
+    wanted = [v for v in VARIANTS if only is None or v in only]
+    labels = ["derived", *(v for v in wanted if v != "derived")]
+    span = cfg.simulation.duration if duration is None else duration
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for label, form in variants.items():
-            if only is not None and label not in only:
+        gens = {}
+        for i, label in enumerate(labels):
+            gens[label] = Path(tmp) / f"variant{i}"
+            emit.write(emit.render(cfg, forms[label]), gens[label])
+        n = workers or min(len(labels), os.cpu_count() or 1)
+        if n > 1:
+            import concurrent.futures as cf
+            import multiprocessing as mp
+
+            c = None if cache is None else str(cache)
+            with cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn")) as ex:
+                list(ex.map(_prebuild, [str(g) for g in gens.values()], [c] * len(gens)))
+        ref = ref_fault = None
+        for label in labels:
+            ffi, lib = build.build(gens[label], cache)
+            if ref is None:
+                ref = simulate.closed_loop(ffi, lib, cfg, duration=duration)
+                ref_fault, _ = _first_fault(ref, lib, cfg)
+            if label not in wanted:
                 continue
-            gen = Path(tmp) / f"variant{len(rows)}"
-            emit.write(emit.render(cfg, form), gen)
-            ffi, lib = build.build(gen, cache)
-            tr = simulate.closed_loop(ffi, lib, cfg)
-            bad = np.nonzero(tr.status < 0)[0]
-            with np.errstate(invalid="ignore"):
-                rx, _ = tr.ratios(cfg.kc, cfg.controller.kb)
-            if len(bad):
-                k, code = bad[0], int(tr.status[bad[0]])
-                name = simulate.status_names(lib).get(code, "?")
-                what = f"first fault {name} (status {code}) at t = {tr.t[k] * 1e3:.3g} ms"
-                if name == "ERR_STATE":
-                    over = np.abs(tr.x[k]) / np.asarray(cfg.kc)
-                    i = int(np.argmax(over))
-                    what += f" (|x{i + 1}|/kc{i + 1} = {over[i]:.3g})"
-            else:
-                what = (
-                    f"no fault in {cfg.simulation.duration:g} s; max|x|/kc = "
-                    f"{', '.join(f'{r:.3f}' for r in rx)}"
+            tr = simulate.closed_loop(ffi, lib, cfg, duration=duration)
+            k, what = _first_fault(tr, lib, cfg)
+            d = compare_runs(ref, tr)
+            if k is None:
+                with np.errstate(invalid="ignore"):
+                    rx, _ = tr.ratios(cfg.kc, cfg.controller.kb)
+                what = f"no fault in {span:g} s; max|x|/kc = " + ", ".join(f"{r:.3f}" for r in rx)
+                after = min(1.0, span / 2)
+                what += (
+                    f"; max|z1| after {after:g} s ="
+                    f" {np.degrees(np.abs(tr.z[tr.t > after, 0]).max()):.3g} deg"
                 )
-            if not len(bad):
-                late = tr.t > 1.0
-                what += f"; max|z1| after 1 s = {np.degrees(np.abs(tr.z[late, 0]).max()):.3g} deg"
-            rows.append(Row("sim", label, "", "fault" if len(bad) else "runs", what))
+            what += (
+                f"; against the derived run: max|delta u| = {d['du']:.3g} V"
+                f" (t = {d['t_du'] * 1e3:.4g} ms), max|delta z1| ="
+                f" {np.degrees(d['dz1']):.3g} deg (t = {d['t_dz1'] * 1e3:.4g} ms)"
+            )
+            if ref_fault is not None:
+                what += f"; the derived run itself faults at t = {ref.t[ref_fault] * 1e3:.3g} ms"
+            rows.append(
+                Row(
+                    "sim",
+                    label,
+                    "",
+                    "fault" if k is not None else "runs",
+                    what,
+                    delta_u=d["du"],
+                    delta_z1=d["dz1"],
+                    t_fault=None if k is None else float(tr.t[k]),
+                )
+            )
     return rows
+
+
+def _esc(t: str) -> str:
+    return t.replace("|", "&#124;").replace("*", "\\*")
+
+
+def _code(t: str) -> str:
+    return "`" + t.replace("|", chr(92) + "|") + "`"
+
+
+def units_markdown(result) -> list[str]:
+    """The "Units" section: every quantity, every equation, the misprints, the causes."""
+    lines = [
+        "## Units",
+        "",
+        "Dimensional analysis (`verify/units.py` over `verify/data/units.toml`): each symbol's",
+        "unit as printed, or solved from the one equation named as implying it; then every term",
+        "of every equation against its left-hand side, both sides of every sum inside, and every",
+        "exp/log/sin argument a pure number. Units over kg, m, s, V; rad = 1 as SI has it (the",
+        "last column keeps the radian as a base unit: where it fails, the paper's per-radian",
+        "labels hold only with rad = 1). Printed (13)-(52) and the derived laws are the rows of",
+        "the equation table above and `verify/paper_check.derivation()`, not transcribed again.",
+        "",
+        "| symbol | printed | unit found (rad = 1) | radian kept | from | source |",
+        "|---|---|---|---|---|---|",
+    ]
+    for q in result.quantities:
+        src = q.source + (f" ({q.note})" if q.note else "")
+        lines.append(
+            f"| {q.symbol} | {_esc(q.printed or '-')} | {q.unit} | {q.unit_angle} |"
+            f" {q.implied_by or 'printed'} | {_esc(src)} |"
+        )
+    lines += [
+        "",
+        "| equation | where | origin | unit | terms | status | failing terms: found vs needed |"
+        " radian kept |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for e in result.equations:
+        fails = "; ".join(f"{_code(f.term)}: {f.got} vs {f.want}" for f in e.failures)
+        lines.append(
+            f"| {e.id} | {_esc(e.where)} | {e.origin} | {e.unit} | {e.n_terms} |"
+            f" {'pass' if e.ok else 'FAIL'} | {fails} | {'holds' if e.ok_angle else 'fails'} |"
+        )
+    failed = {e.id for e in result.failed}
+    causes = [(text, sorted(ids & failed)) for text, ids in UNIT_CAUSES.values() if ids & failed]
+    explained = set().union(*(set(i) for _, i in causes)) if causes else set()
+    lines += ["", "What the failures say:", ""]
+    lines += [f"- {', '.join(ids)}: {_esc(text)}." for text, ids in causes]
+    lines += [f"- {i}: not explained above" for i in sorted(failed - explained)]
+    for m in result.misprints:
+        lines.append(
+            f"- {m.symbol} printed {_esc(m.printed)}, read as {_code(m.read_as)}: as printed it"
+            f" breaks {', '.join(m.breaks) or 'nothing'}"
+            + (
+                f" (and, through the units it implies, {', '.join(m.downstream)})"
+                if m.downstream
+                else ""
+            )
+        )
+    angle_only = [e for e in result.equations if e.ok and not e.ok_angle]
+    if angle_only:
+        first = angle_only[0].failures_angle[0]
+        lines.append(
+            f"- radian kept as a base unit, {len(angle_only)} more fail: "
+            + ", ".join(e.id for e in angle_only)
+            + f". The first, {angle_only[0].id}: {_code(first.term)} is {first.got} against"
+            f" {first.want}. Table 1 gives J in kg m^2 (no rad^-2) beside Dm in m^3/rad and B"
+            " in N m s/rad, and x3 = Dm PL/J in N/(rad kg m): these agree only with rad = 1,"
+            " the SI reading every other check uses, so these are conventions, not misprints"
+        )
+    return lines
+
+
+def signals_markdown(rows: list[SignalRow]) -> list[str]:
+    lines = [
+        "## Assumptions against the signals the law reads",
+        "",
+        "The signals the derived law's graph reads (found with `casadi.depends_on` on u, dW1,",
+        "dW2), those the C step and the implementation model add, and those the proof needs but",
+        "the law never reads, each against the premises of `verify/data/assumptions.toml`:",
+        "assumption (numbered), stated (in the text), implicit (nowhere stated), conclusion",
+        "(Theorem 1's own claim used as a premise), none.",
+        "",
+        "| signal | what | read by | needs: covered by (kind) | status | evidence |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        needs = "; ".join(
+            f"{n.property}: {', '.join(n.premises) or '-'} ({n.kind})" for n in r.needs
+        )
+        lines.append(
+            f"| {r.signal} | {_esc(r.what)} | {r.read_by or '-'} | {_esc(needs)} | {r.status} |"
+            f" {_esc(r.evidence)} |"
+        )
+    return lines
 
 
 def markdown(
@@ -507,12 +1213,18 @@ def markdown(
     sim_rows: list[Row],
     config_name: str,
     graph_errors: dict[str, float],
+    *,
+    unit_result=None,
+    signal_rows: list[SignalRow] | None = None,
+    theorem_rows: list[Row] | None = None,
+    text_rows: list[Row] | None = None,
+    sim_model: str = "",
 ) -> str:
-    """docs/paper-check.md: every row, then the findings that matter to a user."""
+    """docs/paper-check.md: every row, then the findings that matter to a user.
 
-    def esc(t: str) -> str:
-        return t.replace("|", "&#124;").replace("*", "\\*")
-
+    ``sim_model`` names the implementation model the simulated variants ran under.
+    """
+    esc = _esc
     by_id = sorted(
         expr_rows + claim_rows, key=lambda r: (int("".join(c for c in r.id if c.isdigit())), r.id)
     )
@@ -537,7 +1249,7 @@ def markdown(
     for r in by_id:
         note = f" ({r.note})" if r.note else ""
         lines.append(
-            f"| ({r.id}) | {r.quantity} | `{r.printed.replace('|', chr(92) + '|')}` | {r.status} |"
+            f"| ({r.id}) | {r.quantity} | {_code(r.printed)} | {r.status} |"
             f" {esc(r.evidence)}{note} |"
         )
     lines += [
@@ -549,15 +1261,122 @@ def markdown(
     ]
     for r in number_rows:
         lines.append(f"| {r.id} | {r.printed} | {r.status} | {esc(r.evidence)} |")
-    lines += ["", "## The printed (34), simulated", "", "| variant | outcome |", "|---|---|"]
+    if unit_result is not None:
+        lines += ["", *units_markdown(unit_result)]
+    if signal_rows is not None:
+        lines += ["", *signals_markdown(signal_rows)]
+    if theorem_rows is not None:
+        lines += [
+            "",
+            "## The theorem's constants",
+            "",
+            "The proof of Theorem 1 bounds the states by kc1 = kb1 + A0 and kc_i = kb_i + B_{i-1}",
+            "with |alpha_{i-1}| <= B_{i-1}. Analytic values hold over the open barrier set",
+            "|z_i| < kb_i with Assumption 1's bounds; proven ones (verify/bounds.py) name their",
+            "box; visited ones are maxima along one run, not bounds.",
+            "",
+            "| item | value | status | evidence |",
+            "|---|---|---|---|",
+        ]
+        for r in theorem_rows:
+            lines.append(
+                f"| {esc(r.quantity)} | {esc(r.printed)} | {r.status} | {esc(r.evidence)} |"
+            )
+    if text_rows is not None:
+        lines += [
+            "",
+            "## The text, read for misnamed symbols",
+            "",
+            "The prose between the equations and the tables, read for symbols named differently",
+            "from the equations that define them (`verify/data/paper_text.toml`). Computed",
+            "evidence (units, residuals, claims, numbers) is checked on every run; the quotes are",
+            "checked against the paper when `--paper` is given.",
+            "",
+            "| where | kind | printed | status | evidence |",
+            "|---|---|---|---|---|",
+        ]
+        for r in text_rows:
+            lines.append(
+                f"| {esc(r.id)} | {r.quantity} | {esc(r.printed)} | {r.status} |"
+                f" {esc(r.evidence)} |"
+            )
+    lines += [
+        "",
+        "## The printed (34), simulated",
+        "",
+        "Each variant runs the derived law's scenario (same initial state, reference and",
+        "implementation model) and is compared with a derived run sample by sample: max over",
+        "the run of |u_variant - u_derived| and of |z1_variant - z1_derived| (z1 = x1 - y_d from",
+        "the logged states, so a faulted run is compared on what it did). The derived row is a",
+        "second run of the derived build: 0 there says the comparison is aligned and the run",
+        "deterministic." + (f" Implementation model: {sim_model}." if sim_model else ""),
+        "",
+        "| variant | first fault | max&#124;delta u&#124; [V] | max&#124;delta z1&#124; [deg] |"
+        " outcome |",
+        "|---|---|---|---|---|",
+    ]
     for r in sim_rows:
-        lines.append(f"| {r.quantity} | {esc(r.evidence)} |")
+        fault = "none" if r.t_fault is None else f"{r.t_fault * 1e3:.3g} ms"
+        du = "-" if r.delta_u is None else f"{r.delta_u:.3g}"
+        dz = "-" if r.delta_z1 is None else f"{np.degrees(r.delta_z1):.3g}"
+        lines.append(f"| {r.quantity} | {fault} | {du} | {dz} | {esc(r.evidence)} |")
     lines += ["", "## Findings that matter to a user", ""]
     for r in by_id + number_rows:
         if r.status in ("differs", "vacuous"):
             lines.append(f"- ({r.id}) {r.status}: {esc(r.evidence)}")
-    lines += [f"- simulated, {r.quantity}: {esc(r.evidence)}" for r in sim_rows[1:]]
+    if unit_result is not None:
+        failed = {e.id: e for e in unit_result.failed}
+        shown = set()
+        for text, ids in UNIT_CAUSES.values():
+            hit = sorted(ids & set(failed))
+            if hit:
+                lines.append(f"- units fail in {', '.join(hit)}: {esc(text.split(':')[0])}")
+                shown |= set(hit)
+        for i in sorted(set(failed) - shown):
+            terms = "; ".join(f"{f.term}: {f.got} vs {f.want}" for f in failed[i].failures)
+            lines.append(f"- units of {i} fail: {esc(terms)}")
+        for m in unit_result.misprints:
+            lines.append(
+                f"- unit misprint: {m.symbol} printed {esc(m.printed)} breaks"
+                f" {', '.join(m.breaks)}; read as {_code(m.read_as)}"
+            )
+    for r in signal_rows or []:
+        if r.status in ("uncovered", "unlisted", "conclusion"):
+            lacking = [n.property for n in r.needs if n.kind in ("none", "conclusion")]
+            lines.append(
+                f"- signal {r.signal} ({esc(r.what)}), read by {r.read_by}: {r.status}"
+                + (f" ({', '.join(lacking)})" if lacking else "")
+                + (f": {esc(r.evidence)}" if r.evidence else "")
+            )
+    for r in theorem_rows or []:
+        if r.status == "differs":
+            lines.append(f"- theorem constant {r.quantity}: {esc(r.evidence)}")
+    named = [r for r in text_rows or [] if r.status in ("confirmed", "text", "NOT confirmed")]
+    if named:
+        lines.append(
+            f"- the text names {len(named)} symbols differently from the equations"
+            f" ({sum(r.status == 'confirmed' for r in named)} confirmed by computation): "
+            + "; ".join(f"{esc(r.id)}: {esc(r.printed)} ({r.quantity})" for r in named)
+        )
+    for r in named:
+        if r.status == "NOT confirmed":
+            lines.append(f"- text entry {r.note} NOT confirmed: {esc(r.evidence)}")
+    lines += [
+        f"- simulated, {r.quantity}: {esc(r.evidence)}" for r in sim_rows if r.quantity != "derived"
+    ]
     return "\n".join(lines) + "\n"
+
+
+def _sim_model(cfg: Config) -> str:
+    """The sampled loop's premises as one phrase (Ts, delay, quantisation, noise)."""
+    text = f"Ts = {cfg.controller.Ts:g} s, u_max = {cfg.controller.u_max:g} V"
+    im = getattr(cfg, "implementation", None)
+    if im is not None:
+        text += (
+            f", computation delay {im.delay:g} Ts, x1 encoder {im.encoder_counts} counts/rev,"
+            f" noise std {list(im.noise_std)}"
+        )
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -573,24 +1392,69 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--generated", type=Path, default=Path("generated"))
     ap.add_argument("--cache", type=Path, default=None)
     ap.add_argument("--out", type=Path, default=Path("docs/paper-check.md"))
+    ap.add_argument(
+        "--paper",
+        type=Path,
+        default=None,
+        help="the paper's markdown: check every quote of verify/data/paper_text.toml and"
+        " verify/data/assumptions.toml against it",
+    )
+    ap.add_argument(
+        "--bounds-seconds",
+        type=float,
+        default=20.0,
+        help="budget of verify.bounds.prove for B1, B2, sup|u| (0: skip the proof)",
+    )
     args = ap.parse_args(argv)
     cfg = config.load(args.config)
+    paper = args.paper.read_text(encoding="utf-8") if args.paper else None
     ffi, lib = build.build(args.generated, args.cache)
     print("equations ...", flush=True)
     expr_rows = check_expressions()
     print("claims ...", flush=True)
     claim_rows = check_claims(cfg, ffi, lib)
     number_rows = check_numbers(_toml.loads(args.printed.read_text()), cfg)
+    print("units ...", flush=True)
+    unit_result = check_units()
+    print("premises, theorem constants, text ...", flush=True)
+    signal_rows = check_signals(cfg)
+    if paper is not None:
+        missing = [p["id"] for p in load_premises()["premise"] if p["quote"] not in paper]
+        if missing:
+            raise SystemExit(f"assumptions.toml: quotes not found in {args.paper}: {missing}")
+    from verify import simulate
+
+    proven = proven_bounds(cfg, args.bounds_seconds) if args.bounds_seconds > 0 else None
+    theorem_rows = theorem_constants(
+        cfg, visited=simulate.closed_loop(ffi, lib, cfg), proven=proven
+    )
+    text_rows = check_text(expr_rows, claim_rows, number_rows, unit_result, paper)
     print("simulating the printed variants (each built as C) ...", flush=True)
     sim_rows = simulate_printed(cfg, args.cache)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     from verify import points
 
     graph_errors = validate_against_graph(cfg, points.sample(cfg, 200, seed=3))
-    text = markdown(expr_rows, claim_rows, number_rows, sim_rows, cfg.name, graph_errors)
+    text = markdown(
+        expr_rows,
+        claim_rows,
+        number_rows,
+        sim_rows,
+        cfg.name,
+        graph_errors,
+        unit_result=unit_result,
+        signal_rows=signal_rows,
+        theorem_rows=theorem_rows,
+        text_rows=text_rows,
+        sim_model=_sim_model(cfg),
+    )
     args.out.write_text(text)
-    for r in expr_rows + claim_rows + number_rows + sim_rows:
+    for r in expr_rows + claim_rows + number_rows + theorem_rows + text_rows + sim_rows:
         print(f"({r.id}) {r.quantity}: {r.status}")
+    for e in unit_result.failed:
+        print(f"units {e.id}: FAIL")
+    for r in signal_rows:
+        print(f"signal {r.signal}: {r.status}")
     print(f"wrote {args.out}")
     return 0
 
