@@ -42,7 +42,7 @@ def test_adaptation_off_holds_the_weights_and_networks_off_zeroes_them(cfg, clib
     assert np.abs(adapting.W1 - np.asarray(cfg.initial.W1)).max() > 0
 
 
-def _table(cfg, cffi_cache, scenario=ablation.Scenario()):
+def _table(cfg, cffi_cache, scenario):
     with cf.ThreadPoolExecutor(2) as ex:
         return {
             o.variant: o

@@ -48,38 +48,41 @@ def test_missing_generated_files_are_named(tmp_path):
         build.build(tmp_path, tmp_path / "cache")
 
 
-def report_args(tmp_path, generated):
+def report_args(tmp_path, generated, cache):
     return [
         "--points",
         "300",
         "--generated",
         str(generated),
         "--cache",
-        str(tmp_path / "cache"),
+        str(cache),
         "--config",
         str(CONFIG),
         "--docs",
         str(tmp_path / "docs"),
         "--out",
         str(tmp_path / "out"),
+        "--quick",
     ]
 
 
-def test_verify_writes_the_report_and_passes(tmp_path, capsys):
-    assert verify_main(report_args(tmp_path, GENERATED)) == 0
+def test_verify_writes_the_report_and_passes(tmp_path, capsys, cffi_cache):
+    assert verify_main(report_args(tmp_path, GENERATED, cffi_cache)) == 0
     assert "0 failed" in capsys.readouterr().out
     md = (tmp_path / "docs" / "verification.md").read_text()
     assert "| quantity | value | bound | margin | result | note |" in md
     data = json.loads((tmp_path / "out" / "verification.json").read_text())
     assert all(c["result"] in ("pass", "info") for c in data["checks"])
-    assert data["lyapunov"]["a"] > 0 and data["ts_max"] > 0
+    assert data["lyapunov"]["a"] > 0
+    assert data["ts_map"]["largest_ts"]["1"] >= data["ts_map"]["points"][0]["Ts"]
+    assert data["proven_bounds"]["bounds"] and data["ablation"]
     pngs = sorted((tmp_path / "docs" / "figures").glob("*.png"))
     assert len(pngs) >= 9 and all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     page = (tmp_path / "out" / "verification.html").read_text()
     assert page.count("data:image/png;base64,") == len(pngs)
 
 
-def test_verify_fails_when_the_c_disagrees(tmp_path, capsys):
+def test_verify_fails_when_the_c_disagrees(tmp_path, capsys, cffi_cache):
     """A gain changed in the C by hand: the back-to-back checks must catch it."""
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
@@ -87,5 +90,5 @@ def test_verify_fails_when_the_c_disagrees(tmp_path, capsys):
     edited = src.replace("k[i] = p->c[i];", "k[i] = p->c[i] * 1.001;")
     assert edited != src
     (gen / "ehs_ctrl.c").write_text(edited)
-    assert verify_main(report_args(tmp_path, gen)) == 1
+    assert verify_main(report_args(tmp_path, gen, cffi_cache)) == 1
     assert "FAIL" in capsys.readouterr().out

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen import config
-from verify import ablation, build, figures, report
+from verify import ablation, build, figures, report, sampling
 
 
 def _fmt(v) -> str:
@@ -93,6 +93,31 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
             else f"{best.z1_bound:.4g} rad against kb1 = {K.kb1:.4g} rad."
         ),
     ]
+    P = rep.proof
+    if P is not None:
+        S, SK = P.regions
+        b1, b2 = P.bound("sup|alpha1|", S.name), P.bound("sup|alpha2|", S.name)
+        u = P.bound("sup|u|", SK.name)
+        fails = [f"x{t.state}" for t in P.theorem if t.holds is False]
+        sqrt_s = [z for z in P.nonzero if z.set_name == S.name and z.holds is False]
+        out.append(
+            f"Proven by interval arithmetic (outward rounding, branch and bound) over {S.name}"
+            f" (|z_i| <= {P.rho:g} kb_i, the reference bounds, the forward-invariant weight box):"
+            f" B1 = sup|alpha1| <= {b1.upper_proven:.6g} rad/s, B2 = sup|alpha2| <="
+            f" {b2.upper_proven:.6g} rad/s^2; over {SK.name} (also |x_i| <= kc_i, where the C"
+            f" runs) sup|u| <= {u.upper_proven:.4g} V (found {u.lower_found:.4g} V; u_max ="
+            f" {ct.u_max:g} V) and every divisor and sqrt argument stays away from zero. The"
+            " theorem's kc_i >= kb_i + B_(i-1) "
+            + (f"FAILS for {', '.join(fails)}: its state-constraint guarantee does not cover"
+               " this configuration, and the state bounds rest on simulation"
+               if fails else "holds for every i")
+            + (
+                f"; on {S.name} alone g's sqrt argument can go negative (x3 beyond the supply):"
+                " the law is undefined on part of the theorem's own set."
+                if sqrt_s
+                else "."
+            )
+        )  # fmt: skip
     m = rep.ts_map
     if m is not None:
         d = cfg.implementation.delay
@@ -161,10 +186,20 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
     return out
 
 
-def markdown(cfg: config.Config, rep: report.Report, figs: dict[str, bytes]) -> str:
+def markdown(
+    cfg: config.Config, rep: report.Report, figs: dict[str, bytes], quick: bool = False
+) -> str:
     lines = [
         "# Verification report",
         "",
+        *(
+            [
+                "**A smoke run (`--quick`): shortened maps and search; not the report's numbers.**",
+                "",
+            ]
+            if quick
+            else []
+        ),
         f"Scenario `configs/{cfg.name}.toml` (config sha256 `{cfg.digest()[:16]}`), written by"
         " `make verify`. Every number below comes from that run; timings are in",
         "`build/report/verification.html`.",
@@ -271,6 +306,17 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
             "points": [dataclasses.asdict(p) for p in rep.ts_map.points],
             "largest_ts": {f"{d:g}": rep.ts_map.largest_ts(d) for d in rep.ts_map.delays},
         },
+        "proven_bounds": None
+        if rep.proof is None
+        else {
+            "rho": rep.proof.rho,
+            "premises": rep.proof.premises,
+            "regions": [dataclasses.asdict(r) for r in rep.proof.regions],
+            "bounds": [dataclasses.asdict(b) for b in rep.proof.bounds],
+            "nonzero": [dataclasses.asdict(z) for z in rep.proof.nonzero],
+            "theorem": [dataclasses.asdict(t) for t in rep.proof.theorem],
+            "seconds": rep.proof.seconds,
+        },
         "ablation": [
             {**dataclasses.asdict(o), "scenario": o.scenario.describe()} for o in rep.ablation
         ],
@@ -299,6 +345,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count(), help="processes for the maps")
     ap.add_argument("--map-points", type=int, default=41, help="Ts grid of the sample-time map")
     ap.add_argument("--scenarios", type=int, default=40, help="drawn by the ablation search")
+    ap.add_argument("--bounds-seconds", type=float, default=30.0, help="budget of the proofs")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smoke run for the tests: 3 map points, nominal plant, 2 search scenarios, 5 s of"
+        " proofs, no misprint builds (its numbers are not the report's)",
+    )
     ap.add_argument("--docs", type=Path, default=Path("docs"), help="where the Markdown goes")
     ap.add_argument("--out", type=Path, default=Path("build/report"), help="HTML and JSON")
     args = ap.parse_args(argv)
@@ -322,8 +375,12 @@ def main(argv: list[str] | None = None) -> int:
             executor=executor,
             generated=args.generated.resolve(),
             cache=Path(cache).resolve(),
-            map_points=args.map_points,
-            search_scenarios=args.scenarios,
+            map_points=3 if args.quick else args.map_points,
+            map_plants=("nominal",) if args.quick else sampling.REPORT_PLANTS,
+            search_scenarios=2 if args.quick else args.scenarios,
+            bounds_seconds=5.0 if args.quick else args.bounds_seconds,
+            misprints=not args.quick,
+            workers=args.workers,
         )
     print("drawing the figures ...", flush=True)
     figs = figures.render(cfg, rep)
@@ -333,7 +390,7 @@ def main(argv: list[str] | None = None) -> int:
     (args.docs / "figures").mkdir(parents=True, exist_ok=True)
     for name, png in figs.items():
         (args.docs / "figures" / name).write_bytes(png)
-    (args.docs / "verification.md").write_text(markdown(cfg, rep, figs))
+    (args.docs / "verification.md").write_text(markdown(cfg, rep, figs, args.quick))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "verification.html").write_text(html_page(cfg, rep, figs))
     (args.out / "verification.json").write_text(json.dumps(json_data(cfg, rep), indent=1))

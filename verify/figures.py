@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -122,7 +123,10 @@ def _ts_map_figure(cfg: Config, m) -> bytes:
     ax.axvline(cfg.controller.Ts * 1e3, color="gray", lw=0.9, ls=":", label="configured Ts")
     ax.set_xlabel("Ts [ms]")
     ax.set_ylabel("smallest constraint margin (clipped at -1)")
-    ax.set_title("Sample-time map: 1 - max(|x_i|/kc_i, |z_i|/kb_i) over each 10 s run", fontsize=10)
+    ax.set_title(
+        "Sample-time map: 1 - max(|x_i|/kc_i, |z_i|/kb_i) over each run, up to its first fault",
+        fontsize=10,
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="lower left")
     return _png(fig)
@@ -137,7 +141,8 @@ def _ablation_figure(cfg: Config, rep: Report) -> bytes:
             color=["tab:blue" if o.held else "crimson" for o in rep.ablation])  # fmt: skip
     a1.set_yticks(y, names, fontsize=8)
     a1.axvline(0, color="k", lw=0.8)
-    a1.set_xlabel("smallest constraint margin (clipped at -1)")
+    a1.set_xlabel("smallest state-bound margin 1 - max|x_i|/kc_i")
+    a1.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
     a2.barh(y, [np.degrees(o.tracking_rms) for o in rep.ablation], color="tab:gray")
     a2.set_yticks(y, [""] * len(names))
     a2.set_xscale("log")

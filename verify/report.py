@@ -21,7 +21,7 @@ import numpy as np
 
 from codegen.config import IDEAL, Config
 from codegen.plant import param_values
-from verify import ablation, kernel, lyapunov, points, sampling, simulate
+from verify import ablation, bounds, kernel, lyapunov, paper_check, points, sampling, simulate
 from verify import tolerances as tol
 from verify.constraints import (
     constraints_held,
@@ -57,6 +57,7 @@ class Report:
     lyap: lyapunov.Analysis | None = None
     ts_map: sampling.Map | None = None
     ablation: list[ablation.Outcome] = field(default_factory=list)
+    proof: bounds.Proof | None = None
     search: ablation.Search | None = None
     timings: dict[str, float] = field(default_factory=dict)
     findings: list[str] = field(default_factory=list)
@@ -98,6 +99,19 @@ def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarr
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     err = np.abs(sol.y[:3].T - tr.x) / np.asarray(cfg.kc)
     return float(err.max()), sol.t, sol.y[:3].T
+
+
+def _case(found: ablation.Search, sc: ablation.Scenario, variants: tuple[str, ...]) -> str:
+    """A scenario of the search and how each of ``variants`` fared in it."""
+    parts = []
+    for v in variants:
+        o = found.outcome(v, sc)
+        parts.append(
+            f"{v}: {'held' if o.held else 'BROKEN'}, max|x|/kc ="
+            f" {', '.join(f'{r:.3f}' for r in o.ratios_x)}, RMS z1"
+            f" {math.degrees(o.tracking_rms):.3g} deg"
+        )
+    return f"{sc.describe()} ({'; '.join(parts)})"
 
 
 FAST_TS = 5e-6  # [s] where the paper's quadratic controller runs as intended
@@ -154,6 +168,10 @@ def build(
     map_plants: tuple[str, ...] = sampling.REPORT_PLANTS,
     map_points: int = sampling.TS_POINTS,
     search_scenarios: int = 40,
+    rho: float = 0.95,
+    bounds_seconds: float = 30.0,
+    workers: int | None = None,
+    misprints: bool = True,
 ) -> Report:
     """Run every check; ``progress`` receives a line per stage.
 
@@ -305,6 +323,83 @@ def build(
             f" {'vacuous' if r.vacuous else f'(45) {r.z1_bound:.4g} rad'}",
         )
 
+    # -- bounds proven over the admissible set -------------------------------------------------
+    stage("proven bounds")
+    proof = bounds.prove(cfg, rho=rho, seconds=bounds_seconds)
+    rep.proof = proof
+    for reg in proof.regions:
+        sec = f"Bounds proven by interval arithmetic over {reg.name}: {reg.description}"
+        for b in (b for b in proof.bounds if b.set_name == reg.name):
+            rep.add(
+                sec,
+                f"{b.quantity}{f' ({b.symbol})' if b.symbol else ''} [{b.unit}]: proven upper",
+                b.upper_proven,
+                None,
+                None,
+                f"found {b.lower_found:.6g} at a point of the set; {b.boxes} boxes,"
+                f" {b.seconds:.1f} s{'' if b.converged else ', NOT converged'}. {b.note}",
+            )
+        for z in (z for z in proof.nonzero if z.set_name == reg.name):
+            # where the C runs (state bounds imposed) these must hold; on the theorem's own set
+            # (x unconstrained) they are findings
+            judged = reg.state_bounds
+            rep.add(
+                sec,
+                f"{z.quantity[:60]}: proven inf of {z.sign}({z.kind})",
+                z.lower_proven,
+                0.0,
+                bool(z.holds) if judged else None,
+                f"{'holds' if z.holds else 'FAILS'}; {z.boxes} boxes. {z.note}",
+                sense="min",
+            )
+    sec = f"Theorem 1's requirement kc_i >= kb_i + B_(i-1), with the bounds proven on S({rho:g})"
+    for t in proof.theorem:
+        rep.add(
+            sec,
+            f"x{t.state}: kb{t.state} + {t.symbol} (proven upper)",
+            t.needed,
+            t.kc,
+            None,
+            ("holds" if t.holds else "FAILS" if t.holds is False else "undecided")
+            + f": kc{t.state} = {t.kc:.6g}. {t.note}",
+        )
+    done("proven bounds")
+
+    # -- the paper's units, premises and misprints ---------------------------------------------
+    stage("paper check")
+    units = paper_check.check_units()
+    sec = "Paper check: units of Tables 1-2 and of every equation (rad = 1)"
+    bad = units.failed
+    rep.add(sec, "equations checked", len(units.equations), None, None,
+            f"{len(units.quantities)} quantities")  # fmt: skip
+    rep.add(sec, "equations whose terms disagree in units", len(bad), None, None,
+            ", ".join(e.id for e in bad))  # fmt: skip
+    for m in units.misprints:
+        rep.add(sec, f"printed unit of {m.symbol}: {m.printed}", len(m.breaks), None, None,
+                f"read as {m.read_as}; breaks {', '.join(m.breaks)}")  # fmt: skip
+    sec = "Paper check: every signal the derived law reads against the paper's assumptions"
+    for r in paper_check.check_signals(cfg):
+        if r.status != "covered":
+            rep.add(sec, f"{r.signal} ({r.what})", 0.0, None, None,
+                    f"{r.status.upper()}: read by {r.read_by}. {r.evidence}")  # fmt: skip
+    if executor is not None and misprints:
+        sec = (
+            "Paper check: each misprint of (34) built as C and run against the derived law"
+            f" ({implementation_text(cfg)})"
+        )
+        for r in paper_check.simulate_printed(cfg, cache, workers=workers):
+            rep.add(
+                sec,
+                f"{r.quantity}: max |u - u_derived| [V]",
+                r.delta_u,
+                None,
+                None,
+                f"max |z1 - z1_derived| = {math.degrees(r.delta_z1):.3g} deg; "
+                + (f"first fault at {r.t_fault * 1e3:.3g} ms" if r.t_fault is not None
+                   else "no fault"),
+            )  # fmt: skip
+    done("paper check")
+
     # -- sampled versus continuous -----------------------------------------------------------
     sec = "Sampled-data (Ts, ZOH, implementation model) versus continuous control"
     diff = np.abs(zoh.x - cont.x).max(axis=0) / np.asarray(cfg.kc)
@@ -431,7 +526,9 @@ def build(
             len(found.barrier_cases),
             None,
             None,
-            found.barrier_cases[0].describe() if found.barrier_cases else "none within this range",
+            _case(found, found.barrier_cases[0], ("derived", "normalised quadratic"))
+            if found.barrier_cases
+            else "none within this range",
         )
         rep.add(
             sec,
@@ -439,8 +536,8 @@ def build(
             len(found.adaptation_cases),
             None,
             None,
-            (found.adaptation_cases[0].describe() if found.adaptation_cases
-             else "none within this range")
+            (_case(found, found.adaptation_cases[0], ("derived", "adaptation off"))
+             if found.adaptation_cases else "none within this range")
             + f"; the largest reduction seen: {found.best_adaptation_gain:+.1%}",
         )  # fmt: skip
         done("scenario search")
