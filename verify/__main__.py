@@ -278,7 +278,7 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
             {
                 "section": r.section,
                 "quantity": r.quantity,
-                "value": float(r.value),
+                "value": None if r.value is None else float(r.value),
                 "bound": r.bound,
                 "margin": r.margin,
                 "result": _result(r),

@@ -37,7 +37,7 @@ SEED = 20260514
 class Row:
     section: str
     quantity: str
-    value: float
+    value: float | None  # None: a finding told in its note alone
     bound: float | None = None
     ok: bool | None = None  # None: a figure, not a check
     note: str = ""
@@ -345,7 +345,8 @@ def build(
             judged = reg.state_bounds
             rep.add(
                 sec,
-                f"{z.quantity[:60]}: proven inf of {z.sign}({z.kind})",
+                f"{z.quantity[:70]}: proven lower bound"
+                + ("" if z.sign > 0 else " (of its negation)"),
                 z.lower_proven,
                 0.0,
                 bool(z.holds) if judged else None,
@@ -380,7 +381,7 @@ def build(
     sec = "Paper check: every signal the derived law reads against the paper's assumptions"
     for r in paper_check.check_signals(cfg):
         if r.status != "covered":
-            rep.add(sec, f"{r.signal} ({r.what})", 0.0, None, None,
+            rep.add(sec, f"{r.signal} ({r.what})", None, None, None,
                     f"{r.status.upper()}: read by {r.read_by}. {r.evidence}")  # fmt: skip
     if executor is not None and misprints:
         sec = (
