@@ -5,12 +5,15 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
 
-.PHONY: help generate check-generated test verify firmware fuzz campaign bench inspect lint clean
+.PHONY: help generate check-generated test verify map firmware fuzz campaign bench inspect lint clean
 
 help:
 	@echo "make generate         write generated/ from $(CONFIG)"
 	@echo "make test             run the test suite (pytest)"
-	@echo "make verify           build the C, check it against references, print the table"
+	@echo "make verify           every check of the compiled C: references, closed loop with delay,"
+	@echo "                      Lyapunov constants, proven bounds, sample-time map, ablations (~3 min)"
+	@echo "                      (VERIFY_FLAGS=--quick: a smoke run; python -m verify --help)"
+	@echo "make map              the sample-time map over all four plants (python -m verify.sampling)"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
 	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU, write docs/firmware.md"
 	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each)"
@@ -34,8 +37,12 @@ check-generated: $(STAMP)
 test: $(STAMP)
 	$(VPY) -m pytest -q
 
+VERIFY_FLAGS ?=
 verify: $(STAMP)
-	$(VPY) -m verify --config $(CONFIG)
+	$(VPY) -m verify --config $(CONFIG) $(VERIFY_FLAGS)
+
+map: $(STAMP)
+	$(VPY) -m verify.sampling --config $(CONFIG)
 
 firmware: $(STAMP)
 	$(VPY) -m verify.firmware --config $(CONFIG)
