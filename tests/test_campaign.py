@@ -36,7 +36,9 @@ def test_every_kind_runs_and_nominal_kinds_keep_the_constraints(pooled):
     assert [r.index for r in pooled] == list(range(RUNS))
     assert {r.kind for r in pooled} == set(campaign.KINDS)
     for r in pooled:
-        assert sum(r.statuses.values()) == round(DURATION / 1e-4)
+        assert sum(r.statuses.values()) == round(
+            DURATION / campaign._config(str(CONFIG)).controller.Ts
+        )
         assert r.held == (r.margin > 0 and not any(k.startswith("ERR") for k in r.statuses))
     # the mildest kinds, at these spreads, keep every bound in a short run
     for r in pooled:

@@ -50,7 +50,7 @@ def test_check_command_fails_on_drift(tmp_path, capsys):
 def test_generate_rejects_a_bad_config_and_writes_nothing(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text(
-        (REPO / "configs" / "paper.toml").read_text().replace("Ts = 1.0e-4", "Ts = -1.0")
+        (REPO / "configs" / "paper.toml").read_text().replace("Ts = 5.0e-5", "Ts = -1.0")
     )
     out = tmp_path / "out"
     assert codegen_main(["generate", "--config", str(bad), "--out", str(out)]) == 2

@@ -29,10 +29,10 @@ def test_good_config_generates(tmp_path):
 BAD_CONFIGS = {
     "malformed TOML": (lambda t: t.replace("[controller]", "[controller"), "malformed TOML"),
     "unknown field": (lambda t: t.replace("[controller]", "[controller]\ngain = 3"), "gain"),
-    "missing field": (lambda t: t.replace("Ts = 1.0e-4", ""), "controller.Ts"),
-    "wrong type": (lambda t: t.replace("Ts = 1.0e-4", 'Ts = "fast"'), "controller.Ts"),
-    "out of range": (lambda t: t.replace("Ts = 1.0e-4", "Ts = -1.0e-4"), "controller.Ts"),
-    "non-finite": (lambda t: t.replace("Ts = 1.0e-4", "Ts = nan"), "controller.Ts"),
+    "missing field": (lambda t: t.replace("Ts = 5.0e-5", ""), "controller.Ts"),
+    "wrong type": (lambda t: t.replace("Ts = 5.0e-5", 'Ts = "fast"'), "controller.Ts"),
+    "out of range": (lambda t: t.replace("Ts = 5.0e-5", "Ts = -5.0e-5"), "controller.Ts"),
+    "non-finite": (lambda t: t.replace("Ts = 5.0e-5", "Ts = nan"), "controller.Ts"),
 }
 
 
@@ -121,7 +121,7 @@ def test_a_failed_write_leaves_the_previous_files_intact(tmp_path, monkeypatch, 
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     # a different config, so that every file would change; the disk fills at the 4th file
     other = tmp_path / "other.toml"
-    other.write_text(PAPER.read_text().replace("Ts = 1.0e-4", "Ts = 5.0e-5"))
+    other.write_text(PAPER.read_text().replace("Ts = 5.0e-5", "Ts = 2.5e-5"))
     real_fdopen = emit.os.fdopen
     calls = []
 

@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -68,6 +69,9 @@ _STAT = re.compile(r"stat::number_of_executed_units:\s*(\d+)")
 _COV = re.compile(r"cov: (\d+) ft: (\d+)")
 
 
+RSS_HEADROOM_MB = 1024  # what a fuzzing run may use beyond its inherited peak
+
+
 def run(
     exe: Path, build_name: str, seconds: float, work: Path, corpus: Path | None = None
 ) -> FuzzRun:
@@ -78,9 +82,15 @@ def run(
         shutil.rmtree(live)
     shutil.copytree(corpus, live) if corpus.is_dir() else live.mkdir(parents=True)
     start = len(list(live.iterdir()))
+    # Linux carries a process's peak RSS across fork and exec, and libFuzzer reads that peak:
+    # launched from a large Python process it would start "out of memory". So the RSS limit
+    # sits RSS_HEADROOM_MB above what this process has used; one allocation stays capped.
+    inherited = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024  # KiB -> MiB
     cmd = [
         str(exe), f"-max_total_time={max(1, round(seconds))}", "-print_final_stats=1",
-        f"-artifact_prefix={work}/", "-timeout=10", "-rss_limit_mb=1024", str(live),
+        f"-artifact_prefix={work}/", "-timeout=10",
+        f"-rss_limit_mb={inherited + RSS_HEADROOM_MB}", f"-malloc_limit_mb={RSS_HEADROOM_MB}",
+        str(live),
     ]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
