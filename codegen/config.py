@@ -145,7 +145,8 @@ class Implementation:
     """How the sampled controller meets the plant in a drive: what the simulations assume.
 
     The controller samples at t_k and its u_k reaches the valve at t_k + delay*Ts (u_{k-1} is
-    held until then). It sees x1 quantised by an encoder and every state with additive Gaussian
+    held until then; with timing jitter, delay is a fraction of each sample's own length, so 1
+    is "written at the next sampling instant"). It sees x1 quantised by an encoder and every state with additive Gaussian
     noise (seeded, so a run is reproducible).
     """
 

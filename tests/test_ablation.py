@@ -4,14 +4,14 @@ it claims to be, and the table tells the variants apart where the parts matter."
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses
 
 import numpy as np
 import pytest
 
 from conftest import REPO
-from verify import ablation, build, kernel, points, simulate
+from verify import ablation, build, kernel, points
 from verify import tolerances as tol
-from verify.constraints import with_controller
 
 
 @pytest.fixture(scope="module")
@@ -33,12 +33,21 @@ def test_the_normalised_build_is_the_normalised_law(cfg, normalised):
     assert tol.normwise_error(c["u"], quad["u"]) > 1e-3
 
 
-def test_adaptation_off_holds_the_weights_and_networks_off_zeroes_them(cfg, clib):
-    ffi, lib = clib
-    frozen = simulate.closed_loop(ffi, lib, cfg, duration=0.05, adapt=False)
+def _task(cfg, cffi_cache, variant):
+    libs = (("generated", str(REPO / "generated")), ("normalised", ""))
+    return ablation.Task(cfg, variant, ablation.Scenario(), libs, str(cffi_cache))
+
+
+def test_each_variant_does_what_its_name_says(cfg, clib, cffi_cache):
+    """Through the ablation's own path: networks off runs on W = 0 throughout, adaptation off
+    on W(0) throughout, the derived controller adapts."""
+    short = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, duration=0.05))
+    _, off = ablation.trajectory(_task(short, cffi_cache, "networks off"))
+    assert np.all(off.W1 == 0) and np.all(off.W2 == 0)
+    _, frozen = ablation.trajectory(_task(short, cffi_cache, "adaptation off"))
     assert np.all(frozen.W1 == np.asarray(cfg.initial.W1))
     assert np.all(frozen.W2 == np.asarray(cfg.initial.W2))
-    adapting = simulate.closed_loop(ffi, lib, cfg, duration=0.05)
+    _, adapting = ablation.trajectory(_task(short, cffi_cache, "derived"))
     assert np.abs(adapting.W1 - np.asarray(cfg.initial.W1)).max() > 0
 
 
@@ -54,17 +63,22 @@ def _table(cfg, cffi_cache, scenario):
 
 
 def test_the_table_changes_when_the_networks_matter(cfg, clib, cffi_cache, normalised):
-    """With adaptation 1e5 times faster (sigma / 1e5) the networks drive the loop, and
-    switching them off changes the outcome; in the default scenario it does not."""
-    fast = with_controller(cfg, sigma=tuple(s / 1e5 for s in cfg.controller.sigma))
-    short = ablation.Scenario()
-    t = _table(fast, cffi_cache, short)
-    assert t["derived"].held != t["networks off"].held or (
-        abs(t["derived"].margin - t["networks off"].margin) > 0.1
+    """With initial weights large enough that W^T S dominates (x300, x30000) the derived
+    controller breaks a bound and switching the networks off keeps it; in the default
+    scenario both hold with the same margin to 1e-3."""
+    big = dataclasses.replace(
+        cfg,
+        initial=dataclasses.replace(
+            cfg.initial,
+            W1=tuple(300 * w for w in cfg.initial.W1),
+            W2=tuple(30000 * w for w in cfg.initial.W2),
+        ),
     )
-    base = _table(cfg, cffi_cache, short)
+    t = _table(big, cffi_cache, ablation.Scenario())
+    assert not t["derived"].held and t["networks off"].held
+    base = _table(cfg, cffi_cache, ablation.Scenario())
     assert base["derived"].held and base["networks off"].held
-    assert abs(base["derived"].margin - base["networks off"].margin) < 0.01
+    assert abs(base["derived"].margin - base["networks off"].margin) < 1e-3
 
 
 def test_scenarios_drawn_by_the_search_are_admissible(cfg):

@@ -424,3 +424,19 @@ def test_command_line_prints_the_table(capsys):
     assert bounds.main(["--config", paper, "--seconds", "3"]) == 0
     assert "sup|u|" in capsys.readouterr().out
     assert bounds.main(["--config", paper, "--rho", "2"]) == 2
+
+
+@pytest.mark.parametrize("barrier", ["quadratic", "normalised"])
+def test_weight_box_follows_the_barrier(cfg, barrier):
+    """sup|xi| on |z| <= rho kb is rho kb for xi = z and rho/kb for xi = z/kb^2; with initial
+    weights 0 the box is exactly that over tau."""
+    zero = dataclasses.replace(
+        cfg,
+        controller=dataclasses.replace(cfg.controller, barrier=barrier),
+        initial=dataclasses.replace(cfg.initial, W1=(0.0,) * 5, W2=(0.0,) * 5),
+    )
+    w1, w2 = bounds.weight_box(zero, RHO)
+    kb, tau = cfg.controller.kb, cfg.controller.tau
+    for w, i in ((w1, 0), (w2, 1)):
+        x = RHO * kb[i + 1] if barrier == "quadratic" else RHO / kb[i + 1]
+        np.testing.assert_allclose(w, x / tau[i], rtol=1e-15)

@@ -111,19 +111,21 @@ def test_a_delay_the_configured_ts_cannot_take_is_caught(cfg, clib):
 
 
 def test_the_map_refuses_the_configured_ts_when_its_delay_breaks_it(cfg, clib, cffi_cache):
-    """The map's requirement, run on two grid points in this process: with one sample of delay
-    0.1 ms breaks, so the largest Ts is 0.05 ms and a config asking 0.1 ms is refused."""
+    """The map's requirement, on two grid points in this process (and the refinement between
+    them): with one sample of delay 0.1 ms breaks, so a config asking 0.1 ms is refused."""
     slow = constraints.with_plant_step(constraints.with_controller(cfg, Ts=1e-4))
     with cf.ThreadPoolExecutor(1) as ex:
         m = sampling.run_map(slow, REPO / "generated", cffi_cache, ex, ("nominal",),
                              grid=(5e-5, 1e-4), delays=(0.0, 1.0))  # fmt: skip
-    assert m.largest_ts(0.0) == 1e-4
-    assert m.largest_ts(1.0) == 5e-5
+    assert m.largest_ts(0.0) == 1e-4 and m.evaluated(0.0) == [5e-5, 1e-4]
+    assert 5e-5 <= m.largest_ts(1.0) < 1e-4
+    assert len(m.evaluated(1.0)) == 2 + sampling.REFINE  # refined below the broken point
     assert not slow.controller.Ts <= m.largest_ts(slow.implementation.delay)
 
 
-def _point(ts, held, delay=1.0, plant="nominal"):
-    return sampling.Point(plant, ts, delay, held, 0.1 if held else -0.1, 0, 0, 1)
+def _point(ts, held, delay=1.0, plant="nominal", margin=None):
+    margin = (0.1 if held else -0.1) if margin is None else margin
+    return sampling.Point(plant, ts, delay, held, margin, 0, 0, 1)
 
 
 def test_largest_ts_needs_every_point_below_it():
@@ -136,6 +138,10 @@ def test_largest_ts_needs_every_point_below_it():
     assert m.first_broken(1.0) == 2e-5
     one = sampling.Map(tuple(pts[:4]), ("nominal",), (1e-5, 2e-5, 3e-5, 4e-5), (1.0,), 0.0)
     assert one.largest_ts(1.0) == 2e-5 and one.held_again_above(1.0) == [4e-5]
+    # held, but with less margin than the requirement asks for: not counted
+    thin = (pts[0], _point(2e-5, True, margin=0.5 * sampling.MIN_MARGIN), *pts[2:4])
+    m = sampling.Map(thin, ("nominal",), (1e-5, 2e-5, 3e-5, 4e-5), (1.0,), 0.0)
+    assert m.largest_ts(1.0) == 1e-5 and m.first_broken(1.0) == 3e-5
 
 
 def test_ts_grid_holds_the_configured_ts(cfg):
@@ -182,3 +188,19 @@ def test_stop_on_fault_ends_the_run_at_its_first_fault(cfg, clib):
     np.testing.assert_array_equal(cut.x, full.x[: first + 1])
     assert cut.status[-1] < 0 and np.all(cut.status[:-1] >= 0)
     assert not constraints.constraints_held(slow, cut)[0]
+
+
+def test_one_sample_of_delay_under_jitter_and_at_the_first_sample(cfg, clib):
+    """With delay 1 the plant runs on u_{k-1} over the whole of sample k, whatever its length
+    (u is written at the next sampling instant); before the first u it runs on 0 V."""
+    ffi, lib = clib
+    n = 40
+    hold = cfg.controller.Ts * (1 + 0.3 * np.sin(np.arange(n)))
+    tr = simulate.closed_loop(ffi, lib, cfg, duration=n * cfg.controller.Ts, hold=hold)
+    pp = ffi.new("double[]", param_values(cfg.plant))
+    sub = cfg.simulation.substeps
+    for k in (0, 1, 9, 25):
+        u_prev = tr.u[k - 1] if k else 0.0
+        x = _rk4(lib, ffi, tr.x[k], u_prev, tr.t[k], hold[k], sub, pp)
+        np.testing.assert_allclose(x, tr.x[k + 1], rtol=1e-13, atol=1e-15)
+        assert tr.t[k + 1] == pytest.approx(tr.t[k] + hold[k], rel=1e-14)

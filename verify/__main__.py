@@ -163,13 +163,23 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
         )
     if rep.search is not None:
         f = rep.search
+        t = f.tally()
+        broken = t["only the quadratic held"] + t["both broke"]
         out.append(
-            f"Scenario search ({f.scenarios} scenarios): the barrier kept a bound that the"
-            f" normalised quadratic broke in {len(f.barrier_cases)}"
+            f"Scenario search ({f.scenarios} admissible scenarios: reference, disturbance,"
+            " friction, leakage, initial errors up to 0.9 kb): the derived controller itself"
+            f" broke a bound in {broken}"
+            + (f" ({'; '.join(f'{v} {k}' for k, v in f.derived_faults().items())})"
+               if broken else "")
+            + f"; both it and the normalised quadratic held in {t['both held']}; only the"
+            f" barrier held in {t['only the barrier held']}"
             + (f" (e.g. {f.barrier_cases[0].describe()})" if f.barrier_cases else "")
-            + f"; adaptation lowered the RMS tracking error by >= {ablation.MEASURABLE:.0%} in"
-            f" {len(f.adaptation_cases)} (largest reduction seen {f.best_adaptation_gain:+.1%})."
-        )
+            + f", only the quadratic in {t['only the quadratic held']}. Adaptation lowered the"
+            f" RMS tracking error by >= {ablation.MEASURABLE:.0%} in"
+            f" {len(f.adaptation_cases)}"
+            + (f" (largest reduction seen {f.best_adaptation_gain:+.1%})."
+               if np.isfinite(f.best_adaptation_gain) else ".")
+        )  # fmt: skip
     for label in ("with the valve limit", "without a valve limit"):
         tr = rep.runs[f"quad {label}"]
         rq, _ = tr.ratios(cfg.kc, ct.kb)

@@ -139,8 +139,8 @@ class Outcome:
     tracking_max: float  # [rad] max |z1| after SETTLE
 
 
-def run(task: Task) -> Outcome:
-    """One variant in one scenario (in a worker process)."""
+def trajectory(task: Task) -> tuple[Config, simulate.Trajectory]:
+    """The scenario's config (with the variant's initial weights) and its closed loop."""
     v = VARIANTS[task.variant]
     cfg, x0 = apply(task.cfg, task.scenario)
     if v.zero_weights:
@@ -153,6 +153,12 @@ def run(task: Task) -> Outcome:
         ffi, lib, cfg, barrier=v.barrier, x0=x0, plant=param_values(cfg.plant),
         reference=yd, adapt=v.adapt, stop_on_fault=task.stop_on_fault,
     )  # fmt: skip
+    return cfg, tr
+
+
+def run(task: Task) -> Outcome:
+    """One variant in one scenario (in a worker process)."""
+    cfg, tr = trajectory(task)
     bad = np.nonzero(tr.status < 0)[0]
     z1 = tr.z[tr.t > SETTLE, 0] if tr.t[-1] > SETTLE else np.full(1, np.nan)
     with np.errstate(invalid="ignore"):
@@ -249,11 +255,39 @@ class Search:
     outcomes: tuple[Outcome, ...]
     barrier_cases: tuple[Scenario, ...]  # the log BLF held, the normalised quadratic broke
     adaptation_cases: tuple[Scenario, ...]  # both held; adaptation lowered the RMS >= MEASURABLE
-    best_adaptation_gain: float  # largest relative RMS reduction seen among runs that held
+    best_adaptation_gain: float  # largest relative RMS reduction seen (nan: never both held)
     seconds: float
 
     def outcome(self, variant: str, sc: Scenario) -> Outcome:
         return next(o for o in self.outcomes if o.variant == variant and o.scenario == sc)
+
+    def tally(self) -> dict[str, int]:
+        """Scenarios by which of (derived, normalised quadratic) held."""
+        out = {"both held": 0, "only the barrier held": 0, "only the quadratic held": 0,
+               "both broke": 0}  # fmt: skip
+        for o in self.outcomes:
+            if o.variant != "derived":
+                continue
+            q = self.outcome("normalised quadratic", o.scenario).held
+            key = ("both held" if q else "only the barrier held") if o.held else (
+                "only the quadratic held" if q else "both broke")  # fmt: skip
+            out[key] += 1
+        return out
+
+    def derived_faults(self) -> dict[str, int]:
+        """Where the derived controller broke: its first fault's time bucket, or 'no fault'."""
+        out: dict[str, int] = {}
+        for o in self.outcomes:
+            if o.variant == "derived" and not o.held:
+                key = (
+                    "a bound between samples, no fault"
+                    if o.first_fault is None
+                    else f"first fault within {'2 ms' if o.first_fault <= 2e-3 else '1 s'}"
+                    if o.first_fault <= 1.0
+                    else "first fault after 1 s"
+                )
+                out[key] = out.get(key, 0) + 1
+        return out
 
 
 def search(
@@ -275,14 +309,14 @@ def search(
     # a run that faults has broken a constraint: nothing after its first fault is needed
     outs = _run_all(cfg, generated, cache, executor, pairs, progress, stop_on_fault=True)
     by = {(o.variant, o.scenario): o for o in outs}
-    barrier, adapt, best = [], [], -np.inf
+    barrier, adapt, best = [], [], np.nan
     for sc in scenarios:
         d, q, f = by[("derived", sc)], by[("normalised quadratic", sc)], by[("adaptation off", sc)]
         if d.held and not q.held:
             barrier.append(sc)
         if d.held and f.held and f.tracking_rms > 0:
             gain = 1 - d.tracking_rms / f.tracking_rms
-            best = max(best, gain)
+            best = gain if np.isnan(best) else max(best, gain)
             if gain >= MEASURABLE:
                 adapt.append(sc)
     return Search(n, seed, tuple(outs), tuple(barrier), tuple(adapt), float(best),

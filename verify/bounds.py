@@ -620,7 +620,8 @@ def weight_box(cfg: Config, rho: float) -> tuple[tuple[float, ...], tuple[float,
 
     ``|W_ij| <= max(|W_ij(0)|, X_i / tau_i)``, ``X_i = rho / ((1 - rho^2) kb)`` the sup of the
     log-barrier ``xi`` that drives network i (xi2 for W1, xi3 for W2); for the quadratic barrier
-    ``xi = z`` and ``X_i = rho kb``. See the module docstring for the argument.
+    ``xi = z`` and ``X_i = rho kb``, for the normalised one ``xi = z/kb^2`` and
+    ``X_i = rho/kb``. See the module docstring for the argument.
 
     Parameters
     ----------
@@ -639,7 +640,9 @@ def weight_box(cfg: Config, rho: float) -> tuple[tuple[float, ...], tuple[float,
         r = Fraction(rho)
         if ct.barrier == "log":
             x = _INF if rho == 1 else r / ((1 - r * r) * kb)
-        else:
+        elif ct.barrier == "normalised":  # xi = z / kb^2
+            x = r / kb
+        else:  # quadratic: xi = z
             x = r * kb
         cap = _INF if x == _INF else _round_up(x / Fraction(ct.tau[i]))
         out.append(tuple(max(abs(float(w)), cap) for w in w0))

@@ -241,7 +241,7 @@ def measure_loops(
         np.asarray(param_values(cfg.plant), float).tobytes()
         + np.asarray(cfg.initial.x, float).tobytes()
         + np.array([n, cfg.simulation.substeps], np.uint32).tobytes()
-        + np.array([im.delay * cfg.controller.Ts, *im.resolution], float).tobytes()
+        + np.array([im.delay, *im.resolution], float).tobytes()
     )
     width = 13 + n1 + n2
     loops = []

@@ -114,6 +114,15 @@ def _case(found: ablation.Search, sc: ablation.Scenario, variants: tuple[str, ..
     return f"{sc.describe()} ({'; '.join(parts)})"
 
 
+def _constant(z: bounds.Nonzero) -> bool:
+    """A divisor that is a literal (CasADi's 2.0 of a halving): nothing to prove."""
+    try:
+        float(z.expression)
+    except ValueError:
+        return False
+    return True
+
+
 FAST_TS = 5e-6  # [s] where the paper's quadratic controller runs as intended
 
 
@@ -269,13 +278,13 @@ def build(
     implied = "implied by the identity and Young's inequality for any W*: not a second check"
     m37 = float(np.min(A.margin37) / scale)
     rep.add(sec, "min (right side of (37) - dV/dt) / max|dV/dt|", m37, -tol.LYAPUNOV_MARGIN,
-            m37 >= -tol.LYAPUNOV_MARGIN, implied, sense="min")  # fmt: skip
+            None, implied, sense="min")  # fmt: skip
     m42 = float(np.min(A.margin42) / max(scale, A.b))
     rep.add(sec, "min (-aV + b - dV/dt) / max(|dV/dt|, b), i.e. (42)", m42,
-            -tol.LYAPUNOV_MARGIN, m42 >= -tol.LYAPUNOV_MARGIN, implied, sense="min")  # fmt: skip
+            -tol.LYAPUNOV_MARGIN, None, implied, sense="min")  # fmt: skip
     ok45 = bool(np.all(np.abs(cont.z[:, 0]) <= A.z1_bound_t * (1 + 1e-12)))
     over = int(np.sum(np.abs(cont.z[:, 0]) > A.z1_bound_t))
-    rep.add(sec, "samples where |z1| exceeds (45)", over, 0, ok45,
+    rep.add(sec, "samples where |z1| exceeds (45)", over, 0, None if A.vacuous else ok45,
             "vacuous bound: cannot fail here" if A.vacuous else "")  # fmt: skip
     done("Lyapunov certificate")
 
@@ -339,7 +348,7 @@ def build(
                 f"found {b.lower_found:.6g} at a point of the set; {b.boxes} boxes,"
                 f" {b.seconds:.1f} s{'' if b.converged else ', NOT converged'}. {b.note}",
             )
-        for z in (z for z in proof.nonzero if z.set_name == reg.name):
+        for z in (z for z in proof.nonzero if z.set_name == reg.name and not _constant(z)):
             # where the C runs (state bounds imposed) these must hold; on the theorem's own set
             # (x unconstrained) they are findings
             judged = reg.state_bounds
@@ -419,14 +428,17 @@ def build(
         sec = (
             f"Sample-time map: {len(grid)} Ts from {grid[0] * 1e3:.3g} to {grid[-1] * 1e3:.3g} ms"
             f" x delay {{{', '.join(f'{d:g}' for d in m.delays)}}} sample x {len(m.plants)} plants"
-            " (every constraint over the full run; plant RK4 step <= 10 us)"
+            f" (every constraint over the full run, with margin >= {sampling.MIN_MARGIN:g} for the"
+            " requirement; refined below the first low-margin grid point; plant RK4 step"
+            " <= 10 us)"
         )
         for d in m.delays:
             ts_max = m.largest_ts(d)
             again = m.held_again_above(d)
             rep.add(
                 sec,
-                f"delay {d:g} sample: largest Ts below which every point holds [ms]",
+                f"delay {d:g} sample: largest Ts below which every point holds [ms]"
+                f" (margin >= {sampling.MIN_MARGIN:g})",
                 ts_max * 1e3,
                 None,
                 None,
@@ -439,11 +451,7 @@ def build(
                     else "; no larger grid Ts holds for every plant"
                 ),
             )
-        need = (
-            m.largest_ts(cfg.implementation.delay)
-            if cfg.implementation.delay in m.delays
-            else math.nan
-        )
+        need = m.largest_ts(cfg.implementation.delay)
         rep.add(
             sec,
             f"configured Ts [ms] with the configured delay ({cfg.implementation.delay:g} sample)",
@@ -521,6 +529,12 @@ def build(
             f"Scenario search: {found.scenarios} admissible scenarios (seed {found.seed}),"
             " derived vs normalised quadratic vs adaptation off"
         )
+        for key, count in found.tally().items():
+            rep.add(sec, f"derived vs normalised quadratic: {key}", count)
+        for key, count in found.derived_faults().items():
+            rep.add(sec, f"derived controller broken, {key}", count, None, None,
+                    "the barrier set is not kept by the sampled, delayed loop from these"
+                    " initial errors")  # fmt: skip
         rep.add(
             sec,
             "scenarios where the barrier holds and the normalised quadratic breaks a bound",
@@ -539,7 +553,8 @@ def build(
             None,
             (_case(found, found.adaptation_cases[0], ("derived", "adaptation off"))
              if found.adaptation_cases else "none within this range")
-            + f"; the largest reduction seen: {found.best_adaptation_gain:+.1%}",
+            + (f"; the largest reduction seen: {found.best_adaptation_gain:+.1%}"
+               if np.isfinite(found.best_adaptation_gain) else "; both never held together"),
         )  # fmt: skip
         done("scenario search")
     return rep

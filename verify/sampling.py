@@ -2,9 +2,12 @@
 computation delay, times perturbed plants, in the C closed loop.
 
 A bisection assumes the constraint margin falls monotonically with Ts; near the edge it does
-not (a larger Ts can hold where a smaller one broke), so the requirement is read off a dense
-grid instead: the largest grid Ts such that it and *every grid point below it* keep every
-constraint, for every plant of the map. Each point is a full run of the config's scenario
+not (a larger Ts can hold where a smaller one broke, and narrow dips fall between grid
+points), so the requirement is read off a dense grid instead, refined where the margin runs
+low: the largest evaluated Ts such that it and *every evaluated Ts below it* keep every
+constraint with a margin of at least MIN_MARGIN, for every plant of the map. The margin asked
+for is what guards against a dip between two points; the dips seen had a margin below it at
+the neighbouring grid points. Each point is a full run of the config's scenario
 (duration, reference, initial state) under its implementation model (encoder quantisation,
 noise) with the delay of the point, the plant integrated by RK4 at steps of at most 10 us.
 
@@ -39,7 +42,12 @@ from verify.constraints import (
 
 TS_RANGE = (1e-5, 5e-4)  # [s] the grid's ends
 TS_POINTS = 41  # log-spaced; the configured Ts is added to them
-DELAYS = (0.0, 1.0)  # computation delay, in samples
+DELAYS = (0.0, 1.0)  # computation delay, in samples (the configured one is added)
+# The requirement asks every point below it for this margin (1 - max ratio), a third of the
+# 0.03 that the reference's own speed (0.97 kc2) leaves: dips to a broken bound between grid
+# points were seen next to grid points with a margin of 0.004.
+MIN_MARGIN = 0.01
+REFINE = 6  # extra Ts inside each of the two grid intervals below the first low-margin point
 
 
 def _heavy_soft(p: Plant) -> Plant:
@@ -127,12 +135,17 @@ class Map:
     def at(self, delay: float) -> list[Point]:
         return [p for p in self.points if p.delay == delay]
 
-    def largest_ts(self, delay: float) -> float:
-        """The largest grid Ts such that it and every grid Ts below it keep every constraint
-        for every plant (nan if even the smallest does not)."""
+    def evaluated(self, delay: float) -> list[float]:
+        """Every Ts run at this delay (the grid and its refinement), ascending."""
+        return sorted({p.Ts for p in self.at(delay)})
+
+    def largest_ts(self, delay: float, min_margin: float = MIN_MARGIN) -> float:
+        """The largest evaluated Ts such that it and every evaluated Ts below it keep every
+        constraint with a margin >= ``min_margin``, for every plant (nan if the smallest
+        does not)."""
         good = np.nan
-        for ts in self.grid:
-            if all(p.held for p in self.at(delay) if p.Ts == ts):
+        for ts in self.evaluated(delay):
+            if all(p.held and p.margin >= min_margin for p in self.at(delay) if p.Ts == ts):
                 good = ts
             else:
                 break
@@ -149,7 +162,7 @@ class Map:
         first = self.first_broken(delay)
         return [
             ts
-            for ts in self.grid
+            for ts in self.evaluated(delay)
             if ts > first and all(p.held for p in self.at(delay) if p.Ts == ts)
         ]
 
@@ -175,19 +188,31 @@ def run_map(
     if unknown:
         raise ValueError(f"plants: {unknown[0]!r} is not one of {', '.join(PLANTS)}")
     grid = ts_grid(cfg) if grid is None else tuple(sorted(grid))
+    delays = tuple(sorted(set(delays) | {cfg.implementation.delay}))
     t0 = time.perf_counter()
-    tasks = [
-        Task(cfg, pl, ts, d, str(generated), str(cache)) for pl in plants for d in delays
-        for ts in grid
-    ]  # fmt: skip
-    futures = [executor.submit(run_point, t) for t in tasks]
-    points = []
-    for k, fut in enumerate(cf.as_completed(futures), 1):
-        points.append(fut.result())
-        if progress is not None:
-            progress(k, len(futures))
+
+    def run_all(pairs) -> list[Point]:
+        tasks = [Task(cfg, pl, ts, d, str(generated), str(cache)) for pl in plants
+                 for ts, d in pairs]  # fmt: skip
+        futures = [executor.submit(run_point, t) for t in tasks]
+        out = []
+        for k, fut in enumerate(cf.as_completed(futures), 1):
+            out.append(fut.result())
+            if progress is not None:
+                progress(k, len(futures))
+        return out
+
+    points = run_all([(ts, d) for d in delays for ts in grid])
+    # refine the two grid intervals below the first point short of MIN_MARGIN
+    extra = []
+    for d in delays:
+        low = [p.Ts for p in points if p.delay == d and not (p.held and p.margin >= MIN_MARGIN)]
+        j = grid.index(min(low)) if low else 0
+        for a, b in zip(grid[max(0, j - 2) : j], grid[max(1, j - 1) : j + 1], strict=False):
+            extra += [(float(ts), d) for ts in np.geomspace(a, b, REFINE + 2)[1:-1]]
+    points += run_all(extra)
     points.sort(key=lambda p: (plants.index(p.plant), p.delay, p.Ts))
-    return Map(tuple(points), plants, grid, tuple(delays), time.perf_counter() - t0)
+    return Map(tuple(points), plants, grid, delays, time.perf_counter() - t0)
 
 
 def text(m: Map) -> str:
@@ -201,14 +226,16 @@ def text(m: Map) -> str:
     for ts in m.grid:
         cells = []
         for pl, d in cols:
-            p = table[(pl, d, ts)]
-            cells.append(f"{p.margin:+9.3f}{'' if p.held else '!'}".rjust(9))
+            p = table.get((pl, d, ts))
+            cells.append("" if p is None else f"{p.margin:+9.3f}{'' if p.held else '!'}")
+        cells = [c.rjust(9) for c in cells]
         lines.append(f"{ts * 1e3:8.4f}  " + "  ".join(cells))
-    lines.append("(margin 1 - max ratio; ! a constraint broke or a fault)")
+    lines.append("(margin 1 - max ratio; ! a constraint broke or a fault; grid points only)")
     lines += [f"P{i}: {pl}" for i, pl in enumerate(m.plants)]
     for d in m.delays:
         lines.append(
-            f"delay {d:g} sample: largest Ts {m.largest_ts(d) * 1e3:.4g} ms"
+            f"delay {d:g} sample: largest Ts with margin >= {MIN_MARGIN:g} below it"
+            f" {m.largest_ts(d) * 1e3:.4g} ms"
             f" ({1 / m.largest_ts(d) / 1e3:.3g} kHz); first broken at"
             f" {m.first_broken(d) * 1e3:.4g} ms; held again above it at"
             f" {len(m.held_again_above(d))} grid Ts"

@@ -58,7 +58,7 @@ class Trajectory:
     t: np.ndarray  # (n,) [s]
     x: np.ndarray  # (n, 3) plant state
     yd: np.ndarray  # (n, 4) reference and derivatives
-    u: np.ndarray  # (n,) applied valve voltage [V]
+    u: np.ndarray  # (n,) the controller's output [V] (the valve receives it after the delay)
     z: np.ndarray  # (n, 3) errors
     status: np.ndarray  # (n,) int controller return codes
     W1: np.ndarray  # (n, r1) weights before the step
@@ -214,7 +214,7 @@ def closed_loop(
     if noise is None:
         noise = measurement_noise(cfg, n, im)
     model = ffi.new("ehs_sim_model_t *")
-    model.delay = im.delay * Ts
+    model.delay = im.delay
     model.resolution = list(im.resolution)
     keep = [
         _samples(ffi, noise, (n, 3), "noise"),

@@ -6,7 +6,8 @@
  * pp:  in, EHS_PLANT_NP plant parameters (ehs_plant.h)
  * x:   in/out, 3: plant state at sample k0 (t = k0*Ts); on return the state at (k0 + n)*Ts
  * log: out, n rows of EHS_SIM_LOG_WIDTH(N1, N2) doubles, one per sample, taken *before* the
- *      sample's step: t, x[3], yd[4], u (applied), z[3], status, W1[N1], W2[N2]
+ *      sample's step: t, x[3], yd[4], u (the output; applied after any delay), z[3], status,
+ *      W1[N1], W2[N2]
  * xmax: in/out, 3: running max of |x_i| over every RK4 step, between samples too (the
  *      caller initialises it, e.g. to 0)
  * Returns the number of samples whose status was an error (< 0); on error u = 0 is applied. */
@@ -24,8 +25,10 @@ long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, 
                       int substeps, double *log, double *xmax);
 
 /* The implementation model of a run: what stands between the sampled law and the plant.
- * delay:      [s], 0 <= delay: u_k, computed from the sample taken at t_k, reaches the plant at
- *             t_k + delay (at most the sample's length); the previous u is held until then
+ * delay:      fraction of the sample in [0, 1]: u_k, computed from the sample taken at t_k,
+ *             reaches the plant at t_k + delay * H_k (H_k the sample's length: Ts, or hold[k]);
+ *             the previous u is held until then. 1: u_k is written at the next sampling
+ *             instant t_{k+1}, the usual one-sample delay, also under jitter
  * resolution: quantisation step of each measured state (0: exact), e.g. 2 pi / counts for an
  *             encoder on x1; the controller sees step * round(value / step)
  * noise:      n rows of 3, added to the state the controller is given before quantisation
@@ -49,7 +52,7 @@ typedef struct {
 
 /* The loop under a model (NULL: the ideal one). u_held: in/out, the voltage applied at the
  * start (0 at t = 0; the last sample's u on return, to continue a run). The log's u is the
- * controller's output at each sample, which the plant receives delay seconds later. */
+ * controller's output at each sample, which the plant receives after the delay. */
 long ehs_sim_run_model(ehs_ctrl_t *c, const double *pp, double *x, double *u_held, long k0,
                        long n, int substeps, const ehs_sim_model_t *model, double *log,
                        double *xmax);

@@ -7,7 +7,7 @@
  *
  * SIM_FN_MODEL is the loop itself under an implementation model (ehs_sim.h): the controller
  * sees the state at t_k measured (noise added, then quantised), and its u_k reaches the plant
- * at t_k + delay; until then the previous sample's u is held. *u_held carries that voltage
+ * at t_k + delay * H_k (H_k the sample's length); until then the previous sample's u is held. *u_held carries that voltage
  * from one call to the next (0 at the start of a run). */
 
 #ifndef EHS_SIM_IMPL_ONCE
@@ -62,7 +62,7 @@ long SIM_FN_MODEL(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, lo
     int i;
     for (k = 0; k < n; ++k) {
         double t = hold ? t_held : (double)(k0 + k) * Ts, *row = log + k * width;
-        double H = hold ? hold[k] : Ts, d = delay < H ? delay : H;
+        double H = hold ? hold[k] : Ts, d = delay * H;
         SIM_INPUT_T in;
         SIM_OUTPUT_T out;
         double yd[4], u;

@@ -3,7 +3,8 @@
  * the target. The controller uses its compiled defaults.
  *
  * loop.in:  EHS_PLANT_NP doubles of plant parameters, x0[3] doubles, uint32 n, uint32 substeps,
- *           then the implementation model: delay [s] and resolution[3] (doubles, ehs_sim.h)
+ *           then the implementation model: delay (fraction of Ts) and resolution[3] (doubles,
+ *           ehs_sim.h)
  * loop.out: n log rows of EHS_SIM_LOG_WIDTH doubles (as ehs_sim.h describes), then xmax[3]
  *           doubles (max |x_i| over every RK4 step), then int32 faults (samples with status < 0)
  */
