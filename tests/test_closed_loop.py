@@ -107,3 +107,15 @@ def test_simulator_reference_matches_reference_signal(cfg, clib):
             rtol=tol.REFERENCE_RTOL,
             atol=tol.REFERENCE_ATOL,
         )
+
+
+def test_the_float_build_keeps_the_default_scenario(cfg, clib, run):
+    """The float build through the whole default scenario, with its delay: every bound held,
+    and its u follows the double build's."""
+    from verify import constraints
+
+    ffi, lib = clib
+    single = simulate.closed_loop(ffi, lib, cfg, barrier="f32")
+    assert single.faults == 0 and constraints.constraints_held(cfg, single)[0]
+    assert np.abs(single.u - run.u).max() < 0.1 * cfg.controller.u_max
+    assert np.all(single.W1 == single.W1.astype(np.float32))  # it really ran in float

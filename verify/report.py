@@ -241,6 +241,19 @@ def build(
     zoh = simulate.closed_loop(ffi, lib, cfg)
     rep.runs["zoh"] = zoh
     _closed_loop_rows(rep, cfg, zoh, sec)
+    single = simulate.closed_loop(ffi, lib, cfg, barrier="f32")
+    held, margin = constraints_held(cfg, single)
+    with np.errstate(invalid="ignore"):
+        du = float(np.max(np.abs(single.u - zoh.u)))
+    rep.add(
+        sec,
+        "the float build, the same run: smallest constraint margin",
+        margin,
+        0.0,
+        held,
+        f"{single.faults} faults; max |u_f32 - u_double| = {du:.3g} V along the run",
+        sense="min",
+    )
     ideal = simulate.closed_loop(ffi, lib, cfg, implementation=IDEAL)
     rep.runs["ideal"] = ideal
     held, margin = constraints_held(cfg, ideal)

@@ -17,7 +17,12 @@ from codegen.config import Config, Implementation
 from codegen.plant import param_values
 
 # Controller builds the simulator can drive: barrier -> (C prefix, simulator function).
-BUILDS = {"log": ("ehs_ctrl_", "ehs_sim_run"), "quadratic": ("ehs_ctrl_quad_", "ehs_sim_run_quad")}
+# "f32" is the float build of the log BLF (sampled loop only).
+BUILDS = {
+    "log": ("ehs_ctrl_", "ehs_sim_run"),
+    "quadratic": ("ehs_ctrl_quad_", "ehs_sim_run_quad"),
+    "f32": ("ehs_ctrl_f32_", "ehs_sim_run_f32"),
+}
 
 
 def status_names(lib, prefix: str = "ehs_ctrl_") -> dict[int, str]:
@@ -192,6 +197,8 @@ def closed_loop(
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
     head = [c, ffi.from_buffer("double[]", pp), ffi.from_buffer("double[]", x)]
     tail = [ffi.from_buffer("double[]", log), ffi.from_buffer("double[]", xmax)]
+    if continuous and barrier == "f32":
+        raise ValueError("continuous=True: the float build is simulated sampled only")
     if continuous:
         if not (
             noise is None

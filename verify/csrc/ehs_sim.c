@@ -44,3 +44,26 @@
 #define SIM_N1 EHS_CTRL_QUAD_N1
 #define SIM_N2 EHS_CTRL_QUAD_N2
 #include "ehs_sim_impl.h"
+#undef SIM_FN
+#undef SIM_FN_MODEL
+#undef SIM_FN_CONT
+#undef SIM_RATE
+#undef SIM_LAW
+#undef SIM_CTRL_T
+#undef SIM_INPUT_T
+#undef SIM_OUTPUT_T
+#undef SIM_STEP
+#undef SIM_REAL
+#undef SIM_N1
+#undef SIM_N2
+
+/* the float build, sampled loop only: what a single-precision FPU runs */
+#define SIM_FN_MODEL ehs_sim_run_f32_model
+#define SIM_CTRL_T ehs_ctrl_f32_t
+#define SIM_INPUT_T ehs_ctrl_f32_input_t
+#define SIM_OUTPUT_T ehs_ctrl_f32_output_t
+#define SIM_STEP ehs_ctrl_f32_step
+#define SIM_REAL ehs_ctrl_f32_real
+#define SIM_N1 EHS_CTRL_F32_N1
+#define SIM_N2 EHS_CTRL_F32_N2
+#include "ehs_sim_impl.h"

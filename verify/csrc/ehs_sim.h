@@ -15,6 +15,7 @@
 #define EHS_SIM_H
 
 #include "ehs_ctrl.h"
+#include "ehs_ctrl_f32.h"
 #include "ehs_ctrl_quad.h"
 
 #define EHS_SIM_LOG_WIDTH(n1, n2) (13 + (n1) + (n2))
@@ -59,6 +60,9 @@ long ehs_sim_run_model(ehs_ctrl_t *c, const double *pp, double *x, double *u_hel
 long ehs_sim_run_quad_model(ehs_ctrl_quad_t *c, const double *pp, double *x, double *u_held,
                             long k0, long n, int substeps, const ehs_sim_model_t *model,
                             double *log, double *xmax);
+long ehs_sim_run_f32_model(ehs_ctrl_f32_t *c, const double *pp, double *x, double *u_held,
+                           long k0, long n, int substeps, const ehs_sim_model_t *model,
+                           double *log, double *xmax);
 
 /* The same, with continuous control: the law evaluated at every RK4 stage and the weights
  * integrated with the plant (continuous adaptive laws), instead of Ts-sampled with ZOH. The
