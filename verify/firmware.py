@@ -356,7 +356,9 @@ def markdown(
         "The cycle figure is an estimate, not a measurement: QEMU counts instructions exactly "
         "but does not model the pipeline. It assumes zero-wait-state memory (code in RAM, or "
         "flash behind an accelerator that hits), every branch at 3 cycles, loads and stores at "
-        "2, VDIV/VSQRT at 14, fused multiply-adds at 3.",
+        "2, VDIV/VSQRT at 14, fused multiply-adds at 3. *Meets* below means the estimated load "
+        "is at most 100 % of the core; a drive also runs its own tasks, so read the load, not "
+        "only the verdict.",
         "",
         "## Per core and build",
         "",
@@ -420,7 +422,11 @@ def markdown(
         "## Closed loop on the target",
         "",
         "Plant (double, RK4, the true friction and leakage) and controller in one image on the "
-        "emulated M4F: the host simulator's own loop (`verify/csrc/ehs_sim_impl.h`).",
+        "emulated M4F: the host simulator's own loop (`verify/csrc/ehs_sim_impl.h`), under the "
+        f"config's implementation model without noise (delay {cfg.implementation.delay:g} "
+        f"sample, encoder {cfg.implementation.encoder_counts} counts/rev), Ts = "
+        f"{cfg.controller.Ts * 1e3:g} ms. The whole 10 s scenario of the float build runs in "
+        "`make verify` on the host's C simulator.",
         "",
         "| build | duration [s] | max abs(x_i)/kc_i | max abs(z_i)/kb_i | faults | every bound | "
         "max abs(x_target - x_host)/kc |",

@@ -998,15 +998,18 @@ def compare_runs(ref, tr) -> dict[str, float]:
     """Sample-by-sample differences of two runs of one scenario (same instants and reference).
 
     z1 is taken as x1 - y_d from the logged state and reference (the C reports z = 0 on a
-    fault), so a faulted run is compared on what it did. Returns max|delta u| [V] with its
-    time [s] and max|delta z1| [rad] with its time, over the whole run.
+    fault). Returns max|delta u| [V] with its time [s] and max|delta z1| [rad] with its time,
+    over the samples up to and including the first fault of either run: after it the faulted
+    controller puts out 0 V and the actuator coasts, which says nothing of the law.
     """
     if ref.t.shape != tr.t.shape or not np.array_equal(ref.t, tr.t):
         raise ValueError("compare_runs: the runs are not sampled at the same instants")
     if not np.array_equal(ref.yd, tr.yd):
         raise ValueError("compare_runs: the runs do not follow the same reference")
-    du = np.abs(tr.u - ref.u)
-    dz = np.abs((tr.x[:, 0] - tr.yd[:, 0]) - (ref.x[:, 0] - ref.yd[:, 0]))
+    bad = np.nonzero((ref.status < 0) | (tr.status < 0))[0]
+    upto = int(bad[0]) + 1 if len(bad) else len(tr.t)
+    du = np.abs(tr.u[:upto] - ref.u[:upto])
+    dz = np.abs((tr.x[:upto, 0] - tr.yd[:upto, 0]) - (ref.x[:upto, 0] - ref.yd[:upto, 0]))
     ku, kz = int(np.argmax(du)), int(np.argmax(dz))
     return {
         "du": float(du[ku]),

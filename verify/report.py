@@ -375,6 +375,9 @@ def build(
                 f"{'holds' if z.holds else 'FAILS'}; {z.boxes} boxes. {z.note}",
                 sense="min",
             )
+    sec = f"Bounds proven by interval arithmetic over {proof.regions[0].name}: premises"
+    rep.add(sec, "what the proofs rest on, and what they do not cover", None, None, None,
+            proof.premises)  # fmt: skip
     sec = f"Theorem 1's requirement kc_i >= kb_i + B_(i-1), with the bounds proven on S({rho:g})"
     for t in proof.theorem:
         rep.add(
@@ -413,7 +416,7 @@ def build(
         for r in paper_check.simulate_printed(cfg, cache, workers=workers):
             rep.add(
                 sec,
-                f"{r.quantity}: max |u - u_derived| [V]",
+                f"{r.quantity}: max |u - u_derived| [V], up to the first fault",
                 r.delta_u,
                 None,
                 None,
