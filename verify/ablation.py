@@ -133,6 +133,7 @@ class Outcome:
     margin: float  # 1 - max_i max|x_i|/kc_i (negative: a bound broke)
     ratios_x: tuple[float, float, float]
     first_fault: float | None  # [s]
+    first_status: str | None  # its name: ERR_STATE (a state bound), ERR_BARRIER, ...
     saturated: int  # samples with u clipped
     max_u: float  # [V]
     tracking_rms: float  # [rad] RMS of z1 after SETTLE
@@ -159,6 +160,11 @@ def trajectory(task: Task) -> tuple[Config, simulate.Trajectory]:
 def run(task: Task) -> Outcome:
     """One variant in one scenario (in a worker process)."""
     cfg, tr = trajectory(task)
+    v = VARIANTS[task.variant]
+    names = simulate.status_names(
+        build.shared(dict(task.libraries)[v.library], task.cache)[1],
+        simulate.BUILDS[v.barrier][0],
+    )
     bad = np.nonzero(tr.status < 0)[0]
     z1 = tr.z[tr.t > SETTLE, 0] if tr.t[-1] > SETTLE else np.full(1, np.nan)
     with np.errstate(invalid="ignore"):
@@ -172,6 +178,7 @@ def run(task: Task) -> Outcome:
         margin=margin,
         ratios_x=tuple(float(r) for r in rx),
         first_fault=float(tr.t[bad[0]]) if len(bad) else None,
+        first_status=names.get(int(tr.status[bad[0]])) if len(bad) else None,
         saturated=int(np.sum(tr.status == 1)),
         max_u=float(np.abs(tr.u).max()),
         tracking_rms=float(np.sqrt(np.mean(z1**2))),
@@ -275,19 +282,17 @@ class Search:
         return out
 
     def derived_faults(self) -> dict[str, int]:
-        """Where the derived controller broke: its first fault's time bucket, or 'no fault'."""
+        """How the derived controller broke: its first fault's status and when."""
         out: dict[str, int] = {}
         for o in self.outcomes:
             if o.variant == "derived" and not o.held:
-                key = (
-                    "a bound between samples, no fault"
-                    if o.first_fault is None
-                    else f"first fault within {'2 ms' if o.first_fault <= 2e-3 else '1 s'}"
-                    if o.first_fault <= 1.0
-                    else "first fault after 1 s"
-                )
+                if o.first_fault is None:
+                    key = "a bound crossed between samples, no fault status"
+                else:
+                    when = "2 ms" if o.first_fault <= 2e-3 else "1 s" if o.first_fault <= 1 else ""
+                    key = f"first fault {o.first_status}" + (f" within {when}" if when else "")
                 out[key] = out.get(key, 0) + 1
-        return out
+        return dict(sorted(out.items()))
 
 
 def search(

@@ -549,8 +549,9 @@ def build(
             rep.add(sec, f"derived vs normalised quadratic: {key}", count)
         for key, count in found.derived_faults().items():
             rep.add(sec, f"derived controller broken, {key}", count, None, None,
-                    "the barrier set is not kept by the sampled, delayed loop from these"
-                    " initial errors")  # fmt: skip
+                    "ERR_STATE: a state reached its bound kc; ERR_BARRIER: an error z_i reached"
+                    " its barrier kb_i: the sampled, delayed loop did not keep the barrier set"
+                    " from that initial error")  # fmt: skip
         rep.add(
             sec,
             "scenarios where the barrier holds and the normalised quadratic breaks a bound",
