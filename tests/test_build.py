@@ -92,3 +92,16 @@ def test_verify_fails_when_the_c_disagrees(tmp_path, capsys, cffi_cache):
     (gen / "ehs_ctrl.c").write_text(edited)
     assert verify_main(report_args(tmp_path, gen, cffi_cache)) == 1
     assert "FAIL" in capsys.readouterr().out
+
+
+def test_verify_refuses_a_build_from_another_config(tmp_path, capsys, cffi_cache):
+    """generated/ from paper.toml verified under a config with another Ts: refused (exit 2)
+    before anything runs, naming both digests."""
+    other = tmp_path / "other.toml"
+    other.write_text(CONFIG.read_text().replace("Ts = 5.0e-5", "Ts = 2.5e-5"))
+    args = report_args(tmp_path, GENERATED, cffi_cache)
+    args[args.index("--config") + 1] = str(other)
+    assert verify_main(args) == 2
+    err = capsys.readouterr().err
+    assert "written from another config" in err and "other.toml" in err
+    assert not (tmp_path / "docs" / "verification.md").exists()

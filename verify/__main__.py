@@ -16,6 +16,7 @@ import html
 import json
 import math
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen import config
-from verify import ablation, build, figures, report, sampling
+from verify import ablation, build, constraints, figures, report, sampling
 
 
 def _fmt(v) -> str:
@@ -60,12 +61,24 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
     best = K.best
     studied = [r.b_over_a for r in K.node_study]
     rx, rz = rep.runs["zoh"].ratios(cfg.kc, ct.kb)
+    zoh = rep.runs["zoh"]
+    held, _ = constraints.constraints_held(cfg, zoh)
+    ratios = (
+        f"max|x_i|/kc_i = {rx[0]:.3f}, {rx[1]:.3f}, {rx[2]:.3f}; max|z_i|/kb_i = {rz[0]:.3f},"
+        f" {rz[1]:.3f}, {rz[2]:.3f}"
+    )
     out = [
-        "The compiled controller keeps every state inside its bound over"
-        f" {cfg.simulation.duration:g} s:"
-        f" max|x_i|/kc_i = {rx[0]:.3f}, {rx[1]:.3f}, {rx[2]:.3f}; max|z_i|/kb_i = {rz[0]:.3f},"
-        f" {rz[1]:.3f}, {rz[2]:.3f}. x2 comes closest because the reference's own speed peaks at"
-        f" {cfg.reference.bounds[1] / cfg.kc[1]:.3f} kc2.",
+        (
+            f"The compiled controller keeps every state inside its bound over"
+            f" {cfg.simulation.duration:g} s under the implementation model"
+            f" ({report.implementation_text(cfg)}): {ratios}. x2 comes closest because the"
+            f" reference's own speed peaks at {cfg.reference.bounds[1] / cfg.kc[1]:.3f} kc2."
+            if held
+            else f"The compiled controller does NOT keep every bound over"
+            f" {cfg.simulation.duration:g} s under the implementation model"
+            f" ({report.implementation_text(cfg)}): {ratios}; {zoh.faults} samples with an error"
+            " status (the closed-loop rows name the first)."
+        ),
         "The certificate's identity (dV/dt along the true continuous closed loop equals the"
         " derivation's exact prediction) holds to "
         + "; ".join(
@@ -344,6 +357,26 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
     }
 
 
+_BANNER_DIGEST = re.compile(r"config sha256 ([0-9a-f]{64})")
+
+
+def built_from(generated: Path, cfg: config.Config) -> None:
+    """ValueError unless generated/ was written from this very config (its banner's digest):
+    the report must never verify one build under another config's name."""
+    header = Path(generated) / "ehs_ctrl.h"
+    try:
+        found = _BANNER_DIGEST.search(header.read_text(encoding="utf-8"))
+    except OSError:
+        return  # the build names the missing files
+    if found is None or found.group(1) != cfg.digest():
+        raise ValueError(
+            f"{generated}: written from another config (sha256"
+            f" {found.group(1)[:16] if found else '?'}...) than {cfg.name}.toml (sha256"
+            f" {cfg.digest()[:16]}...): run `make generate CONFIG=...` (or `python -m codegen"
+            " generate --config ... --out DIR` and `--generated DIR`) first"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m verify", description=__doc__)
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
@@ -368,6 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         cfg = config.load(args.config)
+        built_from(args.generated, cfg)
         print(f"building {args.generated} with cffi ...", flush=True)
         ffi, lib = build.build(args.generated, args.cache)
     except (ValueError, build.BuildError) as e:

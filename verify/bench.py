@@ -324,7 +324,7 @@ def _fmt_time(s: float) -> str:
     return f"{s:.3g} s"
 
 
-def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int) -> str:
+def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int, cfg) -> str:
     step = [r for r in rows if r.section == "step"]
     ours = step[0].seconds
     lines = [
@@ -373,8 +373,10 @@ def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int) -> str
         "",
         "## Closed loop",
         "",
-        "Wall time per simulated second of the default scenario (Ts = 0.1 ms, plant RK4 at "
-        "10 µs); ratio to ours.",
+        "Wall time per simulated second of the default scenario (Ts ="
+        f" {cfg.controller.Ts * 1e3:g} ms, plant RK4 at"
+        f" {cfg.controller.Ts / cfg.simulation.substeps * 1e6:g} µs, the config's implementation"
+        " model); ratio to ours.",
         "",
         "| variant | wall time per simulated second | ratio to ours | note |",
         "|---|---|---|---|",
@@ -411,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
     rows += loop_rows(cfg, ffi, lib, args.repeats)
     print("toolchain ...", file=sys.stderr, flush=True)
     rows += toolchain_rows(args.config.resolve())
-    text = markdown(rows, instr, ops, args.repeats)
+    text = markdown(rows, instr, ops, args.repeats, cfg)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
     print(text)

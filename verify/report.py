@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -107,11 +108,20 @@ def _case(found: ablation.Search, sc: ablation.Scenario, variants: tuple[str, ..
     for v in variants:
         o = found.outcome(v, sc)
         parts.append(
-            f"{v}: {'held' if o.held else 'BROKEN'}, max|x|/kc ="
+            f"{v}: {'held' if o.held else 'broke a bound'}, max|x|/kc ="
             f" {', '.join(f'{r:.3f}' for r in o.ratios_x)}, RMS z1"
             f" {math.degrees(o.tracking_rms):.3g} deg"
         )
     return f"{sc.describe()} ({'; '.join(parts)})"
+
+
+def readable(expression: str) -> str:
+    """A divisor or sqrt argument of the kernel graph in the paper's notation."""
+    if "Ps" in expression and "J_by_Dm" in expression:
+        return "Ps - sign(v) J x3 / Dm"
+    out = re.sub(r"kb(\d)_sq", r"kb\1^2", expression)
+    out = re.sub(r"sq\((\w+)\)", r"\1^2", out)
+    return out.replace("-", " - ").strip("()")
 
 
 def _constant(z: bounds.Nonzero) -> bool:
@@ -137,9 +147,17 @@ def implementation_text(cfg: Config) -> str:
     return ", ".join(parts)
 
 
-def _closed_loop_rows(rep: Report, cfg: Config, tr: simulate.Trajectory, sec: str) -> None:
+def _closed_loop_rows(
+    rep: Report, cfg: Config, tr: simulate.Trajectory, sec: str, names: dict[int, str]
+) -> None:
     ct = cfg.controller
-    rep.add(sec, "samples with an error status", tr.faults, 0, tr.faults == 0)
+    bad = np.nonzero(tr.status < 0)[0]
+    first = (
+        f"first: {names.get(int(tr.status[bad[0]]), '?')} at t = {tr.t[bad[0]] * 1e3:.4g} ms"
+        if len(bad)
+        else ""
+    )
+    rep.add(sec, "samples with an error status", tr.faults, 0, tr.faults == 0, first)
     rep.add(sec, "samples with u saturated", int(np.sum(tr.status == 1)), None, None,
             f"u_max = {ct.u_max:g} V")  # fmt: skip
     with np.errstate(invalid="ignore"):
@@ -191,8 +209,10 @@ def build(
     rep = Report()
     ct = cfg.controller
 
+    started = time.perf_counter()
+
     def stage(name: str):
-        progress(f"  {name} ...")
+        progress(f"  [{time.perf_counter() - started:6.1f} s] {name} ...")
         rep.timings[name] = time.perf_counter()
 
     def done(name: str):
@@ -240,7 +260,7 @@ def build(
     sec = f"Closed loop, {implementation_text(cfg)}, {cfg.simulation.duration:g} s"
     zoh = simulate.closed_loop(ffi, lib, cfg)
     rep.runs["zoh"] = zoh
-    _closed_loop_rows(rep, cfg, zoh, sec)
+    _closed_loop_rows(rep, cfg, zoh, sec, simulate.status_names(lib))
     single = simulate.closed_loop(ffi, lib, cfg, barrier="f32")
     held, margin = constraints_held(cfg, single)
     with np.errstate(invalid="ignore"):
@@ -359,7 +379,7 @@ def build(
                 None,
                 None,
                 f"found {b.lower_found:.6g} at a point of the set; {b.boxes} boxes,"
-                f" {b.seconds:.1f} s{'' if b.converged else ', NOT converged'}. {b.note}",
+                f" {b.seconds:.1f} s{'' if b.converged else ', not converged'}. {b.note}",
             )
         for z in (z for z in proof.nonzero if z.set_name == reg.name and not _constant(z)):
             # where the C runs (state bounds imposed) these must hold; on the theorem's own set
@@ -367,12 +387,12 @@ def build(
             judged = reg.state_bounds
             rep.add(
                 sec,
-                f"{z.quantity[:70]}: proven lower bound"
+                f"{z.kind} {readable(z.expression)}: proven lower bound"
                 + ("" if z.sign > 0 else " (of its negation)"),
                 z.lower_proven,
                 0.0,
                 bool(z.holds) if judged else None,
-                f"{'holds' if z.holds else 'FAILS'}; {z.boxes} boxes. {z.note}",
+                f"{'holds' if z.holds else 'does not hold'}; {z.boxes} boxes. {z.note}",
                 sense="min",
             )
     sec = f"Bounds proven by interval arithmetic over {proof.regions[0].name}: premises"
@@ -386,7 +406,7 @@ def build(
             t.needed,
             t.kc,
             None,
-            ("holds" if t.holds else "FAILS" if t.holds is False else "undecided")
+            ("holds" if t.holds else "does not hold" if t.holds is False else "undecided")
             + f": kc{t.state} = {t.kc:.6g}. {t.note}",
         )
     done("proven bounds")
@@ -513,7 +533,8 @@ def build(
                 o.margin,
                 None,
                 None,
-                ("held" if o.held else "BROKEN" + (f", first fault at t = {o.first_fault:.4g} s"
+                ("held" if o.held else "broke a bound" + (f", first fault {o.first_status} at t ="
+                 f" {o.first_fault:.4g} s"
                  if o.first_fault is not None else ""))
                 + f"; max|x|/kc = {', '.join(f'{r:.3f}' for r in o.ratios_x)};"
                 f" {o.saturated} samples saturated; RMS z1 after {ablation.SETTLE:g} s ="
