@@ -121,8 +121,8 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
             f" runs) sup|u| <= {u.upper_proven:.4g} V (found {u.lower_found:.4g} V; u_max ="
             f" {ct.u_max:g} V) and every divisor and sqrt argument stays away from zero. The"
             " theorem's kc_i >= kb_i + B_(i-1) "
-            + (f"FAILS for {', '.join(fails)}: its state-constraint guarantee does not cover"
-               " this configuration, and the state bounds rest on simulation"
+            + (f"does not hold for {', '.join(fails)}: its state-constraint guarantee does not"
+               " cover this configuration, and the state bounds rest on simulation"
                if fails else "holds for every i")
             + (
                 f"; on {S.name} alone g's sqrt argument can go negative (x3 beyond the supply):"
@@ -135,14 +135,15 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
     if m is not None:
         d = cfg.implementation.delay
         rates = "; ".join(
-            f"with {dd:g} sample of delay {m.largest_ts(dd) * 1e3:.4g} ms"
-            f" ({1 / m.largest_ts(dd) / 1e3:.3g} kHz)"
+            f"{m.largest_ts(dd) * 1e3:.4g} ms ({1 / m.largest_ts(dd) / 1e3:.3g} kHz) with a delay"
+            f" of {dd:g} sample{'' if dd == 1 else 's'}"
             for dd in m.delays
         )
         need = m.largest_ts(d) if d in m.delays else math.nan
         out.append(
-            f"Sample-time map over {len(m.grid)} Ts, {len(m.plants)} plants: the largest Ts below"
-            f" which every grid point keeps every constraint is {rates}. The configured Ts ="
+            f"Sample-time map over {len(m.grid)} grid Ts (refined below the first low margin),"
+            f" {len(m.plants)} plants: the largest Ts below which every Ts run keeps every"
+            f" constraint with a margin >= {sampling.MIN_MARGIN:g} is {rates}. The configured Ts ="
             f" {ct.Ts * 1e3:g} ms with {d:g} sample of delay "
             + (
                 f"leaves a factor {need / ct.Ts:.2f}."
@@ -159,7 +160,7 @@ def findings(cfg: config.Config, rep: report.Report) -> list[str]:
         out.append(
             "Ablations in the default scenario: "
             + "; ".join(
-                f"{o.variant} {'holds' if o.held else 'BREAKS a bound'}"
+                f"{o.variant} {'holds' if o.held else 'breaks a bound'}"
                 f" (RMS z1 {math.degrees(o.tracking_rms):.3g} deg)"
                 for o in rep.ablation
             )
