@@ -146,8 +146,8 @@ class Implementation:
 
     The controller samples at t_k and its u_k reaches the valve at t_k + delay*Ts (u_{k-1} is
     held until then; with timing jitter, delay is a fraction of each sample's own length, so 1
-    is "written at the next sampling instant"). It sees x1 quantised by an encoder and every state with additive Gaussian
-    noise (seeded, so a run is reproducible).
+    is "written at the next sampling instant"). It sees x1 quantised by an encoder and every
+    state with additive Gaussian noise (seeded, so a run is reproducible).
     """
 
     delay: float  # computation delay as a fraction of Ts, in [0, 1]
