@@ -1602,6 +1602,10 @@ def _check_budget(v, name):
         raise ValueError(f"{name} = {v!r}: must be a positive number")
 
 
+NONZERO_BOXES = 500  # per divisor or sqrt argument: enough to prove each one here
+NONZERO_SAFETY_S = 60.0  # [s] a time limit per check that only a very slow machine reaches
+
+
 def check_nonzero(
     cfg: Config,
     rho: float = 0.95,
@@ -1683,7 +1687,12 @@ def check_nonzero(
                 "Undefined at the point where a sqrt argument is negative.",
             )
             continue
-        res = search(comp, reg, name, -sign, budget, max_boxes, rtol, batch, stop_at=0.0)
+        # a box budget, not a time share, ends the search: the same boxes on every run and
+        # machine (the time budget stays as a safety net for a very slow one)
+        res = search(
+            comp, reg, name, -sign, max(budget, NONZERO_SAFETY_S),
+            min(max_boxes, NONZERO_BOXES), rtol, batch, stop_at=0.0,
+        )  # fmt: skip
         lower_proven, lowest = -res.upper, -res.reach
         holds = True if lower_proven > 0 else (False if res.reach >= 0 else None)
         note = _imposed_note(reg, res)

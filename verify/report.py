@@ -369,6 +369,8 @@ def build(
     stage("proven bounds")
     proof = bounds.prove(cfg, rho=rho, seconds=bounds_seconds)
     rep.proof = proof
+    for b in proof.bounds:  # times go to the run times (HTML, JSON), not the Markdown
+        rep.timings[f"proof of {b.quantity} on {b.set_name}"] = b.seconds
     for reg in proof.regions:
         sec = f"Bounds proven by interval arithmetic over {reg.name}: {reg.description}"
         for b in (b for b in proof.bounds if b.set_name == reg.name):
@@ -378,8 +380,8 @@ def build(
                 b.upper_proven,
                 None,
                 None,
-                f"found {b.lower_found:.6g} at a point of the set; {b.boxes} boxes,"
-                f" {b.seconds:.1f} s{'' if b.converged else ', not converged'}. {b.note}",
+                f"found {b.lower_found:.6g} at a point of the set; {b.boxes} boxes"
+                f"{'' if b.converged else ', not converged'}. {b.note}",
             )
         for z in (z for z in proof.nonzero if z.set_name == reg.name and not _constant(z)):
             # where the C runs (state bounds imposed) these must hold; on the theorem's own set
