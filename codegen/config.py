@@ -270,31 +270,22 @@ class _Reader:
         return out
 
 
+# The config's tables, every one required.
+SECTIONS = (
+    "plant",
+    "controller",
+    "constraints",
+    "rbf",
+    "reference",
+    "initial",
+    "simulation",
+    "implementation",
+)
+
+
 def _parse(raw: dict, rd: _Reader, name: str) -> Config:
-    top = rd.table(
-        raw,
-        "",
-        {
-            "plant",
-            "controller",
-            "constraints",
-            "rbf",
-            "reference",
-            "initial",
-            "simulation",
-            "implementation",
-        },
-    )
-    for section in (
-        "plant",
-        "controller",
-        "constraints",
-        "rbf",
-        "reference",
-        "initial",
-        "simulation",
-        "implementation",
-    ):
+    top = rd.table(raw, "", set(SECTIONS))
+    for section in SECTIONS:
         if section not in top:
             rd.errors.append(f"{section}: missing required table")
 

@@ -605,8 +605,26 @@ class Network:
 # The constants of (42) and (45).
 
 
+class _UltimateBound:
+    """b/a and the bound (45) of something with fields ``b``, ``a``, ``kb1``, ``barrier``."""
+
+    @property
+    def b_over_a(self) -> float:
+        return self.b / self.a
+
+    @property
+    def z1_bound(self) -> float:
+        """(45) as t -> inf [rad] (see :func:`z1_bound`)."""
+        return z1_bound(self.b_over_a, self.kb1, self.barrier)
+
+    @property
+    def vacuous(self) -> bool:
+        """(45) says nothing: its bound is no smaller than kb1 (to double precision)."""
+        return not self.z1_bound < self.kb1 * (1 - 1e-12)
+
+
 @dataclass(frozen=True)
-class Choice:
+class Choice(_UltimateBound):
     """b of (42) term by term for one choice of W*, and the bound (45) it gives.
 
     ``eps_bar`` are proven sups over the admissible box (``eps_grid`` the grid maxima, lower
@@ -657,23 +675,9 @@ class Choice:
     def eps_grid(self) -> tuple[float, float]:
         return (self.eps[0].grid_max, self.eps[1].grid_max)
 
-    @property
-    def b_over_a(self) -> float:
-        return self.b / self.a
-
-    @property
-    def z1_bound(self) -> float:
-        """(45) as t -> inf [rad] (see :func:`z1_bound`)."""
-        return z1_bound(self.b_over_a, self.kb1, self.barrier)
-
-    @property
-    def vacuous(self) -> bool:
-        """(45) says nothing: its bound is no smaller than kb1 (to double precision)."""
-        return not self.z1_bound < self.kb1 * (1 - 1e-12)
-
 
 @dataclass(frozen=True)
-class NodeRow:
+class NodeRow(_UltimateBound):
     """The best b for a uniform layout of n nodes per input (widths = spacing), same gains."""
 
     nodes: int  # per input
@@ -687,18 +691,6 @@ class NodeRow:
     a: float
     kb1: float
     barrier: str = "log"
-
-    @property
-    def b_over_a(self) -> float:
-        return self.b / self.a
-
-    @property
-    def z1_bound(self) -> float:
-        return z1_bound(self.b_over_a, self.kb1, self.barrier)
-
-    @property
-    def vacuous(self) -> bool:
-        return not self.z1_bound < self.kb1 * (1 - 1e-12)
 
 
 @dataclass(frozen=True)
