@@ -1,4 +1,8 @@
-"""Command line: ``python -m codegen generate|check|inspect`` (``--help`` for each)."""
+"""Command line: ``python -m codegen generate|check|inspect`` (``--help`` for each).
+
+Exit status: 0 done, 1 ``check`` found a difference, 2 bad input or usage (one message, no
+traceback).
+"""
 
 from __future__ import annotations
 
@@ -7,43 +11,69 @@ import sys
 import tempfile
 from pathlib import Path
 
-from codegen import backstepping, config, emit, inspect
+from codegen import backstepping, config, emit, inspect, manifest, scenario
 from codegen.config import BARRIERS
 
 DEFAULT_CONFIG = Path("configs/paper.toml")
 
 
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """``--help`` that names every option's default (as ``verify.cli.Formatter``)."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
+    ap = argparse.ArgumentParser(
+        prog="python -m codegen", description=__doc__, formatter_class=_Formatter
+    )
     sub = ap.add_subparsers(dest="command", required=True)
     for name, text in (
         ("generate", "write the C files"),
         ("check", "regenerate into a temporary folder; fail on any difference"),
     ):
-        p = sub.add_parser(name, help=text)
+        p = sub.add_parser(name, help=text, description=text, formatter_class=_Formatter)
         p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
-        p.add_argument("--out", type=Path, default=Path("generated"), help="output folder")
+        p.add_argument(
+            "--out",
+            type=Path,
+            metavar="DIR",
+            default=Path("generated"),
+            help="output folder (the C, the headers and manifest.json)",
+        )
         p.add_argument(
             "--prefix",
             default=emit.DEFAULT_PREFIX,
-            help=f"symbol and file prefix of the controllers (default {emit.DEFAULT_PREFIX})",
+            help="symbol and file prefix of the controllers",
         )
-    p = sub.add_parser("inspect", help="print named expressions of the derivation")
-    p.add_argument("names", nargs="*", help="expressions to print (default: list them)")
+    text = "print named expressions of the derivation"
+    p = sub.add_parser("inspect", help=text, description=text, formatter_class=_Formatter)
+    p.add_argument("names", nargs="*", help="expressions to print (none: list the names)")
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario TOML")
-    p.add_argument("--format", choices=inspect.FORMATS, default="text")
-    p.add_argument("--barrier", choices=BARRIERS, default=None, help="default: the config's")
+    p.add_argument("--format", choices=inspect.FORMATS, default="text", help="how to print")
+    p.add_argument(
+        "--barrier", choices=BARRIERS, default=None, help="Lyapunov functions; None: the config's"
+    )
     p.add_argument("--no-simplify", action="store_true", help="CSE only, no sympy.simplify")
-    p.add_argument("--docs", type=Path, default=None, help="also write this derivation.md")
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=None,
+        help="also write derivation.md (LaTeX, every term) into this folder (`make docs`: docs)",
+    )
     args = ap.parse_args(argv)
     try:
-        cfg = config.load(args.config)
+        cfg = scenario.load(args.config)
         if args.command == "inspect":
             return _inspect(cfg, args)
         files = emit.render(cfg, prefix=args.prefix)
         if args.command == "generate":
-            for path in emit.write(files, args.out):
+            written = emit.write(files, args.out)
+            for path in written:
                 print(f"wrote {path}")
+            print(
+                f"{args.out}: {len(written)} files from {args.config} (config sha256"
+                f" {cfg.digest()[:16]}, prefix {args.prefix})"
+            )
             return 0
         with tempfile.TemporaryDirectory() as tmp:
             emit.write(files, Path(tmp))
@@ -51,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
                 n
                 for n in files
                 if not (args.out / n).is_file()
-                or (args.out / n).read_bytes() != (Path(tmp) / n).read_bytes()
+                or not manifest.same_file(
+                    n, (args.out / n).read_bytes(), (Path(tmp) / n).read_bytes()
+                )
             ]
             extra = sorted(
                 p.name for p in args.out.glob("*") if p.is_file() and p.name not in files
@@ -72,16 +104,19 @@ def main(argv: list[str] | None = None) -> int:
 
 def _inspect(cfg: config.Config, args) -> int:
     law = backstepping.derive(cfg, args.barrier)
-    if not args.names and args.docs is None:
+    if not args.names and args.out is None:
         print("expressions:", ", ".join(sorted(law.terms)))
         return 0
     for name in args.names:
         text = inspect.render(inspect.expression(law, name), args.format, not args.no_simplify)
         print(f"--- {name} ---\n{text}")
-    if args.docs is not None:
-        args.docs.parent.mkdir(parents=True, exist_ok=True)
-        args.docs.write_text(inspect.derivation_markdown(law, cfg.name))
-        print(f"wrote {args.docs}")
+    if args.out is not None:
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / "derivation.md").write_text(inspect.derivation_markdown(law, cfg.name))
+        except OSError as e:
+            raise ValueError(f"--out {args.out}: cannot write derivation.md ({e.strerror})") from e
+        print(f"wrote {args.out / 'derivation.md'}")
     return 0
 
 

@@ -34,41 +34,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from codegen.config import BARRIERS, Config
+from codegen.parameters import KERNEL_PARAM_NAMES, kernel_params
 from codegen.plant import valve_sign
 from codegen.rbf import basis1, basis2
 from codegen.trajectory import N_DERIVATIVES, reference_function
-
-# Kernel parameter vector: what init() precomputes from the run-time parameters, so that the
-# step needs no division by a constant. Order is the C contract of the generated kernel.
-KERNEL_PARAM_NAMES = (
-    "c1",
-    "c2",
-    "c3",
-    "kb1_sq",
-    "kb2_sq",
-    "kb3_sq",
-    "sigma1_inv",
-    "sigma2_inv",
-    "tau1",
-    "tau2",
-    "g0",  # 4 Dm beta_e kt / (J Vt): g(x3, u) = g0 sqrt(Ps - sign(u) J x3 / Dm)
-    "Ps",
-    "J_by_Dm",  # converts x3 to load pressure
-)
-
-
-def kernel_params(cfg: Config) -> list[float]:
-    """The config's controller as a kernel parameter vector (the C init() does the same)."""
-    ct, pl = cfg.controller, cfg.plant
-    return [
-        *ct.c,
-        *(kb * kb for kb in ct.kb),
-        *(1.0 / s for s in ct.sigma),
-        *ct.tau,
-        4 * pl.Dm * pl.beta_e * pl.kt / (pl.J * pl.Vt),
-        pl.Ps,
-        pl.J / pl.Dm,
-    ]
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import json
 import math
 import re
 import tomllib
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -26,6 +27,9 @@ class ConfigError(ValueError):
     def __init__(self, source: str, reasons: list[str]):
         self.source = source
         self.reasons = list(reasons)
+        if len(self.reasons) == 1:  # one line, as every other error of the command line
+            super().__init__(f"{source}: {self.reasons[0]}")
+            return
         lines = "\n".join(f"  - {r}" for r in self.reasons)
         super().__init__(f"{source}: {len(self.reasons)} problem(s):\n{lines}")
 
@@ -522,22 +526,6 @@ def _check(cfg: Config, errors: list[str]) -> None:
             f"initial.x[2] = {x0[2]!r}: load pressure J*x3/Dm = {pl.J * x0[2] / pl.Dm:.6g} Pa"
             f" is not inside the supply Ps = {pl.Ps:.6g} Pa"
         )
-    # z(0) needs only finite design values; check it even when other rules failed, so a
-    # rejected scenario lists every reason at once.
-    if (
-        ct.barrier == "log"
-        and all(v > 0 for v in ct.kb + ct.c + ct.sigma)
-        and all(math.isfinite(v) for v in x0 + cfg.initial.W1 + cfg.initial.W2)
-    ):
-        from codegen.backstepping import initial_errors  # late: backstepping imports config
-
-        z0 = initial_errors(cfg)
-        for i in range(3):
-            if not abs(z0[i]) < ct.kb[i]:
-                errors.append(
-                    f"initial.x: z{i + 1}(0) = {z0[i]!r} is outside its barrier: "
-                    f"|z{i + 1}(0)| must be < kb{i + 1} = controller.kb[{i}] = {ct.kb[i]!r}"
-                )
 
 
 def _uncovered(centres: list[float], w: float, kc: float) -> tuple[float, float] | None:
@@ -552,8 +540,14 @@ def _uncovered(centres: list[float], w: float, kc: float) -> tuple[float, float]
     return (reach, kc) if reach < kc else None
 
 
-def load(path: str | Path) -> Config:
-    """Read and validate a scenario file.
+# A rule beyond this module's: takes a parsed Config, returns the problems it finds. The
+# design's rules that need the derivation (codegen.scenario) come in this way, so that this
+# module imports nothing of codegen.
+Rule = Callable[["Config"], list[str]]
+
+
+def load(path: str | Path, rules: Sequence[Rule] = ()) -> Config:
+    """Read and validate a scenario file; ``rules`` are run too, even when others failed.
 
     Raises
     ------
@@ -568,14 +562,16 @@ def load(path: str | Path) -> Config:
         raise ConfigError(str(path), [f"cannot read file: {e.strerror}"]) from e
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(str(path), [f"malformed TOML: {e}"]) from e
-    return from_dict(raw, name=path.stem, source=str(path))
+    return from_dict(raw, name=path.stem, source=str(path), rules=rules)
 
 
 # The config's name (its file name) is printed into every generated file's banner comment.
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
 
 
-def from_dict(raw: dict, name: str = "config", source: str = "<dict>") -> Config:
+def from_dict(
+    raw: dict, name: str = "config", source: str = "<dict>", rules: Sequence[Rule] = ()
+) -> Config:
     """Validate an already-parsed TOML document (see :func:`load`)."""
     rd = _Reader()
     if not _SAFE_NAME.match(name):
@@ -589,6 +585,8 @@ def from_dict(raw: dict, name: str = "config", source: str = "<dict>") -> Config
             _check(cfg, rd.errors)
         except ArithmeticError as e:  # a value so extreme that checking it overflowed
             rd.errors.append(f"a value is out of any usable range (checking it raised {e!r})")
+        for rule in rules:  # each rule checks its own premises, so a rejected scenario
+            rd.errors.extend(rule(cfg))  # lists every reason at once
     if rd.errors:
         raise ConfigError(source, rd.errors)
     return cfg

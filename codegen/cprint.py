@@ -10,6 +10,7 @@ in how a literal and a math call are spelled.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import casadi as ca
@@ -88,9 +89,15 @@ def shared_divisors(f: ca.Function) -> set[tuple[int, int]]:
 
 
 def print_function(
-    f: ca.Function, name: str, real: RealType, ctype: str, share_reciprocals: bool = False
+    f: ca.Function,
+    name: str,
+    real: RealType,
+    ctype: str,
+    share_reciprocals: bool = False,
+    notes: Mapping[str, str] | None = None,
 ) -> str:
-    """C source of ``static void name(const ctype *in0, ..., ctype *out0, ...)``.
+    """C source of ``static void name(const ctype *in0, ..., ctype *out0, ...)``, after a
+    comment giving its inputs and outputs with their sizes.
 
     Parameters
     ----------
@@ -107,6 +114,9 @@ def print_function(
         (a division costs 10-20 times a multiplication on an FPU: 14 cycles against 1 on a
         Cortex-M4F). CasADi's own graph cannot hold this form: its SX simplifier turns
         ``a * (1 / d)`` back into ``a / d``. It changes the rounding of those terms by an ulp.
+    notes : mapping of str to str, optional
+        A few words on an input or output, by name, for the signature comment (e.g. where
+        the index enum of a parameter vector is declared).
     """
     if not f.is_a("SXFunction"):
         raise ValueError(f"{f.name()}: only SX Functions can be printed")
@@ -121,6 +131,9 @@ def print_function(
             )
             break
     ins, outs = f.name_in(), f.name_out()
+    unknown = sorted(set(notes or {}) - set(ins) - set(outs))
+    if unknown:
+        raise ValueError(f"{f.name()}: notes name no input or output: {', '.join(unknown)}")
     lines: list[str] = []
     used: set[int] = set()
     read: set[int] = set()
@@ -136,7 +149,7 @@ def print_function(
             return None
         if key not in reciprocal:
             reciprocal[key] = f"r{len(reciprocal)}"
-            lines.append(f"  {reciprocal[key]} = {one} / w{reg};")
+            lines.append(f"{INDENT}{reciprocal[key]} = {one} / w{reg};")
         return reciprocal[key]
 
     for k in range(f.n_instructions()):
@@ -144,7 +157,7 @@ def print_function(
         a = f.instruction_input(k)
         o = f.instruction_output(k)
         if op == ca.OP_OUTPUT:
-            lines.append(f"  {outs[o[0]]}[{o[1]}] = w{a[0]};")
+            lines.append(f"{INDENT}{outs[o[0]]}[{o[1]}] = w{a[0]};")
             continue
         r = f"w{o[0]}"
         used.add(o[0])
@@ -186,45 +199,105 @@ def print_function(
             rhs = f"{real.call(_BINARY_CALL[op])}({w[0]}, {w[1]})"
         else:
             raise ValueError(f"{f.name()}: CasADi operation {op} has no C printing rule")
-        lines.append(f"  {r} = {rhs};")
+        lines.append(f"{INDENT}{r} = {rhs};")
         written[o[0]] = k
     params = [f"const {ctype} *{n}" for n in ins] + [f"{ctype} *{n}" for n in outs]
-    sig = f"static void {name}({', '.join(params)})"
-    body = [f"  {ctype} w{i};" for i in sorted(used)]  # one per declaration (MISRA 12.3)
-    body += [f"  {ctype} {n};" for n in reciprocal.values()]
+    sig = wrap_call(f"static void {name}(", params, ")")
+    body = [f"{INDENT}{ctype} w{i};" for i in sorted(used)]  # one per declaration (MISRA 12.3)
+    body += [f"{INDENT}{ctype} {n};" for n in reciprocal.values()]
     body += [
-        f"  (void){n};  /* does not enter this function */"
+        f"{INDENT}(void){n};  /* does not enter this function */"
         for i, n in enumerate(ins)
         if i not in read
     ]
-    return "\n".join([sig, "{", *body, *lines, "}"]) + "\n"
+    head = _signature_comment(f, name, notes or {}, read)
+    return "\n".join([head, sig, "{", *body, *lines, "}"]) + "\n"
 
 
-def operation_counts(f: ca.Function, share_reciprocals: bool = False) -> dict[str, int]:
-    """How many of each CasADi operation the printed kernel performs (for benchmarks/docs),
-    with ``share_reciprocals`` as :func:`print_function` was given it: a shared divisor then
-    costs one ``inv`` and each of its divisions a ``mul``."""
-    names = {v: k[3:].lower() for k, v in vars(ca).items() if k.startswith("OP_")}
-    counts: dict[str, int] = {}
-    for k in range(f.n_instructions()):
-        op = names.get(f.instruction_id(k), "?")
-        if op in ("input", "output", "const", "assign"):
-            continue
-        counts[op] = counts.get(op, 0) + 1
-    if share_reciprocals:
-        uses = _divisor_uses(f)
-        divs = {k: 0 for k in uses}
-        written: dict[int, int] = {}
-        for k in range(f.n_instructions()):
-            op, a, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
-            if op == ca.OP_DIV:
-                key = (a[1], written.get(a[1], -1))
-                divs[key] += 1
-            if op != ca.OP_OUTPUT:
-                written[o[0]] = k
-        for key in shared_divisors(f):
-            invs = uses[key] - divs[key]  # the OP_INV uses of this value: now a plain copy
-            counts["div"] = counts.get("div", 0) - divs[key]
-            counts["mul"] = counts.get("mul", 0) + divs[key]
-            counts["inv"] = counts.get("inv", 0) - invs + 1
-    return dict(sorted((k, v) for k, v in counts.items() if v))
+def _size(sp: ca.Sparsity) -> str:
+    """``[n]`` for a vector or scalar, ``[n] (r x c, column-major)`` for a matrix."""
+    r, c = sp.shape
+    return f"[{r * c}]" if 1 in (r, c) else f"[{r * c}] ({r} x {c}, column-major)"
+
+
+def _signature_comment(f: ca.Function, name: str, notes: Mapping[str, str], read) -> str:
+    """What the printed function takes and gives: every argument with its size, from the
+    CasADi Function's names and sparsities, and the notes given for some of them."""
+
+    def entries(names, sparsity, unread=()):
+        out = []
+        for i, n in enumerate(names):
+            text = f"{n}{_size(sparsity(i))}"
+            extra = [notes[n]] if n in notes else []
+            extra += ["unused"] if i in unread else []
+            out.append(f"{text} ({'; '.join(extra)})" if extra else text)
+        return out
+
+    unread = {i for i in range(f.n_in()) if i not in read}
+    ins = entries(f.name_in(), f.sparsity_in, unread)
+    outs = entries(f.name_out(), f.sparsity_out)
+    return "\n".join(
+        [
+            *wrap_words(
+                f"{name}: the CasADi Function {f.name()!r} as straight-line C.".split(),
+                "/* ",
+                " * ",
+            ),
+            *wrap_words(["inputs: ", *_commas(ins)], " * ", " *          "),
+            *wrap_words(["outputs:", *_commas(outs)], " * ", " *          "),
+            " * Dense arrays; an output must not overlap an input or another output. */",
+        ]
+    )
+
+
+def _commas(items: list[str]) -> list[str]:
+    return [f"{t}," for t in items[:-1]] + items[-1:]
+
+
+INDENT = "    "  # of the printed bodies: the runtime's around them uses 4 spaces too
+WIDTH = 100  # the longest generated line
+
+
+def wrap_words(words: list[str], first: str, rest: str, width: int = WIDTH) -> list[str]:
+    """Words joined by spaces into lines of at most ``width`` columns (a word longer than a
+    line gets one of its own), the first line starting with ``first``, the others ``rest``."""
+    lines: list[str] = []
+    line, empty = first, True
+    for w in words:
+        if not empty and len(line) + 1 + len(w) > width:
+            lines.append(line.rstrip())
+            line, empty = rest, True
+        line += w if empty else f" {w}"
+        empty = False
+    lines.append(line.rstrip())
+    return lines
+
+
+def wrap_call(head: str, args: list[str], tail: str, width: int = WIDTH) -> str:
+    """``head`` + args joined by ", " + ``tail``, wrapped at ``width`` columns: continuation
+    lines aligned after the opening parenthesis, or, if that leaves no room, indented by
+    :data:`INDENT` on a line after it."""
+    items = [f"{a}," for a in args[:-1]] + [f"{args[-1]}{tail}"] if args else [tail]
+    one = f"{head}{' '.join(items)}"
+    if len(one) <= width:
+        return one
+    longest = max(len(i) for i in items)
+    if len(head) + longest <= width:
+        return "\n".join(wrap_words(items, head, " " * len(head), width))
+    return "\n".join([head.rstrip(), *wrap_words(items, INDENT, INDENT, width)])
+
+
+def wrap_list(items: list[str], indent: str, width: int = WIDTH) -> str:
+    """Initialiser items joined by ", " into lines of at most ``width`` columns that start
+    with ``indent``; the first line without it (the template's text puts it there)."""
+    return "\n".join(wrap_words(_commas(items), indent, indent, width))[len(indent) :]
+
+
+def doc_comment(text: str, indent: str = "", width: int = WIDTH) -> str:
+    """``text`` as a Doxygen comment, ``/** text */`` on one line if it fits ``width`` columns
+    after ``indent``, else wrapped over lines that continue with `` *  ``."""
+    one = f"{indent}/** {text} */"
+    if len(one) <= width:
+        return one
+    lines = wrap_words(text.split(), f"{indent}/** ", f"{indent} *  ", width - 3)
+    return "\n".join([*lines[:-1], f"{lines[-1]} */"])

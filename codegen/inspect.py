@@ -12,7 +12,8 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from codegen.backstepping import KERNEL_PARAM_NAMES, Law
+from codegen.backstepping import Law
+from codegen.parameters import KERNEL_PARAM_NAMES
 
 FORMATS = ("text", "latex", "c")
 SIMPLIFY_LIMIT = 30  # operations; larger ones are shown with CSE only (simplify is slow)

@@ -29,8 +29,9 @@ from __future__ import annotations
 
 import casadi as ca
 
-from codegen.backstepping import KERNEL_PARAM_NAMES, derive
+from codegen.backstepping import derive
 from codegen.config import Config
+from codegen.parameters import KERNEL_PARAM_NAMES
 from codegen.plant import Model, param_values
 from codegen.rbf import basis1, basis2
 

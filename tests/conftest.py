@@ -1,17 +1,25 @@
-"""Shared fixtures: the default config and the generated C built once per session into tmp."""
+"""Shared fixtures: the default config and the generated C built once per session into tmp.
+
+Tests name a controller build by its role; its prefix, files and macros come from the committed
+generated/manifest.json (:data:`MANIFEST`), never from a literal.
+"""
 
 from __future__ import annotations
 
 import os
 import shutil
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 
-from codegen import config
+from codegen import config, manifest, scenario
 from verify import build
 
 REPO = Path(__file__).resolve().parents[1]
+GENERATED = REPO / "generated"
+# Read at collection, as the build matrix parametrises tests by it.
+MANIFEST = manifest.load(GENERATED)
 IN_CI = os.environ.get("CI", "").lower() == "true"
 
 
@@ -28,7 +36,7 @@ def require_tool(name: str) -> str:
 
 @pytest.fixture(scope="session")
 def cfg() -> config.Config:
-    return config.load(REPO / "configs" / "paper.toml")
+    return scenario.load(REPO / "configs" / "paper.toml")
 
 
 @pytest.fixture(scope="session")
@@ -37,7 +45,34 @@ def cffi_cache(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("cffi")
 
 
+class Compiled(NamedTuple):
+    ffi: object
+    lib: object
+    manifest: manifest.Manifest
+
+
 @pytest.fixture(scope="session")
-def clib(cffi_cache):
-    """(ffi, lib) of generated/ plus the simulator, compiled into a pytest temporary folder."""
-    return build.build(REPO / "generated", cffi_cache)
+def compiled(cffi_cache) -> Compiled:
+    """generated/ plus the simulator, compiled into a pytest temporary folder, with the
+    manifest it was built from."""
+    ffi, lib = build.build(GENERATED, cffi_cache)
+    m = build.manifest_of(lib)
+    assert m.builds == MANIFEST.builds, "generated/ was regenerated during the session"
+    return Compiled(ffi, lib, m)
+
+
+@pytest.fixture(scope="session")
+def clib(compiled):
+    """(ffi, lib) of :func:`compiled`."""
+    return compiled.ffi, compiled.lib
+
+
+def build_params(keep=lambda b: True) -> list:
+    """The manifest's controller builds for which ``keep`` holds, as pytest params (id: role)."""
+    return [pytest.param(b, id=b.role) for b in MANIFEST.builds if keep(b)]
+
+
+@pytest.fixture(params=build_params())
+def ctrl_build(request) -> manifest.BuildEntry:
+    """Each controller build of generated/ in turn (its manifest entry)."""
+    return request.param

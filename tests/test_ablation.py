@@ -20,12 +20,15 @@ def normalised(cfg, cffi_cache):
     return folder, build.build(folder, cffi_cache)
 
 
+@pytest.mark.slow
 def test_the_normalised_build_is_the_normalised_law(cfg, normalised):
     """Its comparison build against the SymPy reference with mu = 1/kb^2, and not the paper's
     quadratic (mu = 1)."""
     _, (ffi, lib) = normalised
+    comparison = build.manifest_of(lib).build("quadratic")
+    assert comparison.barrier == "normalised"  # in the role of the paper's quadratic
     pts = points.sample(cfg, 2000, 11)
-    c = kernel.evaluate_c(ffi, lib, "ehs_ctrl_quad_", cfg, pts)
+    c = kernel.evaluate_c(ffi, lib, comparison.prefix, cfg, pts)
     ref = kernel.evaluate_reference(cfg, pts, "normalised")
     quad = kernel.evaluate_reference(cfg, pts, "quadratic")
     for o in kernel.OUTPUTS:
@@ -62,6 +65,7 @@ def _table(cfg, cffi_cache, scenario):
         }  # fmt: skip
 
 
+@pytest.mark.slow
 def test_the_table_changes_when_the_networks_matter(cfg, clib, cffi_cache, normalised):
     """With initial weights large enough that W^T S dominates (x300, x30000) the derived
     controller breaks a bound and switching the networks off keeps it; in the default

@@ -4,16 +4,18 @@ recording faithfully. No timing is asserted here (figures only: `make bench`).""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from verify import bench, kernel, points, sympy_c
 from verify.tolerances import C_VS_REFERENCE, normwise_error
 
 
-def test_the_sympy_generated_c_computes_our_law(cfg, clib, tmp_path):
-    ffi, lib = clib
+@pytest.mark.slow
+def test_the_sympy_generated_c_computes_our_law(cfg, compiled, tmp_path):
+    ffi, lib, m = compiled
     s_ffi, s_lib = sympy_c.build(cfg, tmp_path)
     pts = points.sample(cfg, 300, seed=11)
-    ours = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", cfg, pts)
+    ours = kernel.evaluate_c(ffi, lib, m.build("log").prefix, cfg, pts)
     r = len(cfg.initial.W1) + len(cfg.initial.W2)
     inp, out = s_ffi.new("double[]", 7 + r), s_ffi.new("double[]", 4 + r)
     got = []
@@ -27,23 +29,29 @@ def test_the_sympy_generated_c_computes_our_law(cfg, clib, tmp_path):
     assert normwise_error(got[:, 4:], np.hstack([ours["dW1"], ours["dW2"]])) < C_VS_REFERENCE
 
 
-def test_the_c_timing_loop_replays_what_python_would(cfg, clib):
-    ffi, lib = clib
+def test_the_c_timing_loop_replays_what_python_would(cfg, compiled):
+    """ehs_bench_step (the product build, by role) returns its faults and the sum of u: the
+    same as stepping the recording from Python."""
+    ffi, lib, m = compiled
+    prefix = m.build("log").prefix
     rows = bench.recorded(cfg, ffi, lib)[:300]
     c = bench.simulate.new_controller(ffi, lib, cfg)
     u_sum = ffi.new("double *")
-    assert lib.ehs_bench_step(c, ffi.from_buffer("double[]", rows), len(rows), 2 * len(rows),
-                              u_sum) == 0  # fmt: skip
+    faults = lib.ehs_bench_step(c, ffi.from_buffer("double[]", rows), len(rows), 2 * len(rows),
+                                u_sum)  # fmt: skip
     d = bench.simulate.new_controller(ffi, lib, cfg)
-    inp, out = ffi.new("ehs_ctrl_input_t *"), ffi.new("ehs_ctrl_output_t *")
-    total = 0.0
+    inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
+    step, reset = getattr(lib, f"{prefix}step"), getattr(lib, f"{prefix}reset")
+    total, statuses = 0.0, []
     for _ in range(2):  # two passes, reset before each: the same steps twice
-        lib.ehs_ctrl_reset(d)
+        reset(d)
         for row in rows:
             inp.x, inp.yd = list(row[:3]), list(row[3:])
-            assert lib.ehs_ctrl_step(d, inp, out) >= 0  # OK or SATURATED (the first samples)
+            statuses.append(step(d, inp, out))
             total += out.u
+    assert faults == sum(s < 0 for s in statuses)
     assert u_sum[0] == total
+    assert set(statuses) <= {getattr(lib, f"{m.build('log').macro}{s}") for s in ("OK", "SATURATED")}
 
 
 def test_operation_counts_put_our_exp_and_sqrt_at_the_least(cfg):

@@ -11,8 +11,9 @@ import mpmath
 import numpy as np
 import pytest
 
-from codegen.backstepping import KERNEL_PARAM_NAMES, derive, kernel_params
+from codegen.backstepping import derive
 from codegen.emit import kernel_function
+from codegen.parameters import KERNEL_PARAM_NAMES, kernel_params
 from conftest import REPO
 from verify import bounds
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 
 import pytest
 
-from conftest import REPO
+from codegen import manifest
+from conftest import MANIFEST, REPO
 from verify import build
 from verify.__main__ import main as verify_main
 
@@ -15,6 +17,7 @@ GENERATED = REPO / "generated"
 CONFIG = REPO / "configs" / "paper.toml"
 
 
+@pytest.mark.slow
 def test_build_is_cached_by_content(tmp_path):
     _, lib1 = build.build(GENERATED, tmp_path)
     built = sorted(p.name for p in tmp_path.iterdir())
@@ -23,15 +26,16 @@ def test_build_is_cached_by_content(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == built
 
 
+@pytest.mark.slow
 def test_changed_source_gets_a_new_module(tmp_path):
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
     _, lib_a = build.build(gen, tmp_path / "cache")
-    with (gen / "ehs_ctrl.c").open("a") as fh:
+    with (gen / MANIFEST.build("log").source).open("a") as fh:
         fh.write("\n/* changed */\n")
     _, lib_b = build.build(gen, tmp_path / "cache")
     assert lib_a is not lib_b
-    assert len(list((tmp_path / "cache").iterdir())) == 2
+    assert len(list((tmp_path / "cache").glob("_ehs_*"))) == 2
 
 
 def test_compile_error_carries_the_compilers_stderr(tmp_path):
@@ -43,9 +47,18 @@ def test_compile_error_carries_the_compilers_stderr(tmp_path):
         build.build(gen, tmp_path / "cache")
 
 
-def test_missing_generated_files_are_named(tmp_path):
-    with pytest.raises(build.BuildError, match=r"ehs_ctrl\.c"):
+def test_a_folder_without_a_manifest_is_refused(tmp_path):
+    with pytest.raises(build.BuildError, match=r"no manifest\.json"):
         build.build(tmp_path, tmp_path / "cache")
+
+
+def test_missing_generated_files_are_named(tmp_path):
+    gen = tmp_path / "generated"
+    shutil.copytree(GENERATED, gen)
+    source = manifest.load(gen).build("f32").source
+    (gen / source).unlink()
+    with pytest.raises(build.BuildError, match=source.replace(".", r"\.")):
+        build.build(gen, tmp_path / "cache")
 
 
 def report_args(tmp_path, generated, cache):
@@ -58,17 +71,17 @@ def report_args(tmp_path, generated, cache):
         str(cache),
         "--config",
         str(CONFIG),
-        "--docs",
-        str(tmp_path / "docs"),
         "--out",
+        str(tmp_path / "docs"),
+        "--data",
         str(tmp_path / "out"),
         "--quick",
     ]
 
 
+@pytest.mark.slow
 def test_verify_writes_the_report_and_passes(tmp_path, capsys, cffi_cache):
     assert verify_main(report_args(tmp_path, GENERATED, cffi_cache)) == 0
-    assert "0 failed" in capsys.readouterr().out
     md = (tmp_path / "docs" / "verification.md").read_text()
     assert "| quantity | value | bound | margin | result | note |" in md
     data = json.loads((tmp_path / "out" / "verification.json").read_text())
@@ -82,16 +95,26 @@ def test_verify_writes_the_report_and_passes(tmp_path, capsys, cffi_cache):
     assert page.count("data:image/png;base64,") == len(pngs)
 
 
+@pytest.mark.slow
 def test_verify_fails_when_the_c_disagrees(tmp_path, capsys, cffi_cache):
-    """A gain changed in the C by hand: the back-to-back checks must catch it."""
+    """A gain wrong in the C, as a generator bug would print it (the manifest agrees with the
+    file, so the guard lets it through): the back-to-back checks must catch it."""
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
-    src = (gen / "ehs_ctrl.c").read_text()
-    edited = src.replace("k[i] = p->c[i];", "k[i] = p->c[i] * 1.001;")
+    m = manifest.load(gen)
+    product = m.build("log")
+    src = (gen / product.source).read_text()
+    line = f"k[{product.macro}K_C1] = p->c[0];"
+    edited = src.replace(line, line.replace("p->c[0]", "p->c[0] * 1.001"))
     assert edited != src
-    (gen / "ehs_ctrl.c").write_text(edited)
+    (gen / product.source).write_text(edited)
+    data = json.loads((gen / manifest.NAME).read_text())
+    data["files"][product.source] = hashlib.sha256(edited.encode()).hexdigest()
+    (gen / manifest.NAME).write_text(json.dumps(data))
     assert verify_main(report_args(tmp_path, gen, cffi_cache)) == 1
-    assert "FAIL" in capsys.readouterr().out
+    checks = json.loads((tmp_path / "out" / "verification.json").read_text())["checks"]
+    failed = {c["quantity"] for c in checks if c["result"] == "FAIL"}
+    assert f"{product.prefix} vs SymPy reference, normwise error" in failed, failed
 
 
 def test_verify_refuses_a_build_from_another_config(tmp_path, capsys, cffi_cache):
@@ -101,7 +124,10 @@ def test_verify_refuses_a_build_from_another_config(tmp_path, capsys, cffi_cache
     other.write_text(CONFIG.read_text().replace("Ts = 5.0e-5", "Ts = 2.5e-5"))
     args = report_args(tmp_path, GENERATED, cffi_cache)
     args[args.index("--config") + 1] = str(other)
-    assert verify_main(args) == 2
+    with pytest.raises(SystemExit) as stop:
+        verify_main(args)
+    assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert "written from another config" in err and "other.toml" in err
+    assert "holds the C of paper.toml, not of" in err and "other.toml" in err
+    assert "make generate CONFIG=" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "docs" / "verification.md").exists()

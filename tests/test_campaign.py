@@ -88,18 +88,19 @@ def test_summary_and_report(pooled, tmp_path):
         rs = [r for r in pooled if r.kind == row["kind"]]
         assert row["held"] == sum(r.held for r in rs) / len(rs)
         assert row["worst_margin"] == min(r.margin for r in rs if r.held == min(x.held for x in rs))
-    text = campaign.markdown(pooled, rows, 1.0, "2 local processes", DURATION, 7)
+    text = campaign.markdown(pooled, rows, DURATION, 7)
     assert f"python -m verify.campaign --seed 7 --runs {RUNS} --duration {DURATION:g}" in text
 
 
 def test_the_command_writes_the_report_and_reruns_one_case(tmp_path, capsys):
-    out, data = tmp_path / "campaign.md", tmp_path / "runs.json"
-    args = ["--runs", "8", "--duration", "0.2", "--seed", "3", "--out", str(out),
-            "--data", str(data), "--workers", "2", "--config", str(CONFIG),
+    args = ["--runs", "8", "--duration", "0.2", "--seed", "3", "--out", str(tmp_path / "md"),
+            "--data", str(tmp_path), "--workers", "2", "--config", str(CONFIG),
             "--generated", str(REPO / "generated")]  # fmt: skip
     assert campaign.main(args) == 0
-    assert (tmp_path / "figures" / "campaign_margins.png").stat().st_size > 1000
-    runs = json.loads(data.read_text())
+    assert (tmp_path / "md" / "campaign.md").is_file()
+    assert (tmp_path / "md" / "figures" / "campaign_margins.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "campaign.json").read_text())["runs"] == 8
+    runs = json.loads((tmp_path / "runs.json").read_text())
     assert [r["index"] for r in runs] == list(range(8))
     assert "[campaign] 8/8 runs" in capsys.readouterr().err  # progress was shown
     assert campaign.main([*args, "--only", "5"]) == 0
@@ -108,7 +109,7 @@ def test_the_command_writes_the_report_and_reruns_one_case(tmp_path, capsys):
 
 def test_bad_arguments_are_refused(tmp_path):
     with pytest.raises(SystemExit) as e:
-        campaign.main(["--runs", "0", "--out", str(tmp_path / "c.md")])
+        campaign.main(["--runs", "0", "--out", str(tmp_path)])
     assert e.value.code == 2
     with pytest.raises(SystemExit):
-        campaign.main(["--runs", "4", "--only", "9", "--out", str(tmp_path / "c.md")])
+        campaign.main(["--runs", "4", "--only", "9", "--out", str(tmp_path)])

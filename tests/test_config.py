@@ -7,7 +7,7 @@ import tomllib
 
 import pytest
 
-from codegen import config
+from codegen import config, scenario
 from conftest import REPO
 
 PAPER = REPO / "configs" / "paper.toml"
@@ -21,7 +21,7 @@ def raw() -> dict:
 
 def reasons(raw: dict) -> list[str]:
     with pytest.raises(config.ConfigError) as info:
-        config.from_dict(raw)
+        scenario.from_dict(raw)
     assert isinstance(info.value, ValueError)
     return info.value.reasons
 
@@ -35,7 +35,7 @@ def test_default_loads_in_si_units(cfg):
 
 def test_paper_as_printed_is_rejected_with_every_reason():
     with pytest.raises(config.ConfigError) as info:
-        config.load(AS_PRINTED)
+        scenario.load(AS_PRINTED)
     found = info.value.reasons
     # kc3 = 18000 and x3(0) = 10000 are load pressures above the supply: g in (9) undefined.
     assert any(r.startswith("constraints.kc[2] = 18000.0") and "supply" in r for r in found)
@@ -46,9 +46,9 @@ def test_paper_as_printed_is_rejected_with_every_reason():
 
 
 def test_digest_is_stable_and_value_sensitive(cfg, raw):
-    assert cfg.digest() == config.load(PAPER).digest()
+    assert cfg.digest() == scenario.load(PAPER).digest()
     raw["controller"]["c"][0] = 227.0
-    assert config.from_dict(raw).digest() != cfg.digest()
+    assert scenario.from_dict(raw).digest() != cfg.digest()
 
 
 @pytest.mark.parametrize("field", ["J", "Dm", "Ct", "kt", "B", "beta_e", "Vt", "Ps"])
@@ -174,9 +174,9 @@ def test_malformed_toml(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[plant\nJ = 1\n")
     with pytest.raises(config.ConfigError, match="malformed TOML"):
-        config.load(bad)
+        scenario.load(bad)
 
 
 def test_missing_file(tmp_path):
     with pytest.raises(config.ConfigError, match="cannot read file"):
-        config.load(tmp_path / "nope.toml")
+        scenario.load(tmp_path / "nope.toml")

@@ -82,3 +82,18 @@ def test_shared_reciprocals_turn_repeated_divisions_into_multiplications(tmp_pat
     got_shared = _compile_and_call(tmp_path / "b", shared, 4, args)
     assert got_plain == expected  # the instruction list as CasADi runs it
     np.testing.assert_allclose(got_shared, expected, rtol=4e-16)  # an ulp per shared division
+
+
+def test_signature_comment_sizes_notes_and_wrapping():
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p", 2, 2)
+    f = ca.Function("g", [x, p], [x * p[0, 1], ca.sum1(x)], ["x", "p"], ["y", "s"])
+    name = "a_rather_long_kernel_name_" * 2
+    text = print_function(f, name, DOUBLE, "double", notes={"x": "indices X_* in a.h"})
+    head = text[: text.index("static void")]
+    assert "x[3] (indices X_* in a.h), p[4] (2 x 2, column-major)" in head
+    assert "outputs: y[3], s[1]" in head
+    assert all(len(line) <= 100 for line in text.splitlines())
+    body = text[text.index("{") + 1 : text.rindex("}")].strip("\n").splitlines()
+    assert all(line.startswith("    ") and not line.startswith("     ") for line in body)
+    with pytest.raises(ValueError, match="notes name no input or output: q"):
+        print_function(f, "g", DOUBLE, "double", notes={"q": "?"})

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from codegen import backstepping
-from codegen.backstepping import kernel_params
+from codegen.parameters import kernel_params
 from verify import points, reference
 
 

@@ -1,6 +1,6 @@
 """Fault handling of the generated C runtime: every status of init / step, case by case.
 
-The contract (generated/ehs_ctrl.h): a negative status is an error, out->u is then the safe
+The contract (the header of each build in generated/manifest.json): a negative status is an error, out->u is then the safe
 value 0 and the weights are untouched; SATURATED is a warning (u clipped, weights advanced);
 out->u and out->z are always finite. Each case runs on the double and the float build; the
 quadratic build (no barrier) only where it must behave differently.
@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from codegen import config
-from conftest import REPO
+from codegen import scenario
+from codegen.manifest import BuildEntry
+from conftest import MANIFEST, REPO
 from verify.reference import controller, reference_signal
 from verify.simulate import fill_params
 
@@ -65,7 +66,7 @@ def field_id(field) -> str:
 class Build:
     """One compiled controller: its C names and the numbers that suit its precision."""
 
-    name: str
+    name: str  # its role in the manifest
     prefix: str  # of the C functions and types
     enum: str  # of the status constants
     real: type  # numpy type of <prefix>real
@@ -74,9 +75,23 @@ class Build:
     at: float  # relative step past kb that survives the x = alpha + z round trip
 
 
-DOUBLE = Build("double", "ehs_ctrl_", "EHS_CTRL_", np.float64, 1e300, 5e-324, 1e-12)
-F32 = Build("f32", "ehs_ctrl_f32_", "EHS_CTRL_F32_", np.float32, 3e38, 1e-45, 1e-5)
-QUAD = Build("quad", "ehs_ctrl_quad_", "EHS_CTRL_QUAD_", np.float64, 1e300, 5e-324, 1e-12)
+# real type -> (numpy type, huge, tiny, at) as in Build
+PRECISION = {
+    "double": (np.float64, 1e300, 5e-324, 1e-12),
+    "float": (np.float32, 3e38, 1e-45, 1e-5),
+}
+
+
+def build_of(entry: BuildEntry) -> Build:
+    """The Build of a manifest entry (of generated/ or of any other generated folder)."""
+    return Build(entry.role, entry.prefix, entry.macro, *PRECISION[entry.real])
+
+
+# The builds that enforce the state bounds and barriers (the log BLF, double and float), and
+# the comparison build without them.
+CONSTRAINED = [build_of(b) for b in MANIFEST.builds if b.constrained]
+DOUBLE = build_of(MANIFEST.build("log"))
+QUAD = build_of(MANIFEST.build("quadratic"))
 
 
 @dataclass(frozen=True)
@@ -171,7 +186,7 @@ def assert_error(api: Api, r: Result, name: str) -> None:
 
 @pytest.fixture(scope="module")
 def shipped_cfg():
-    return config.load(REPO / "configs" / "paper.toml")
+    return scenario.load(REPO / "configs" / "paper.toml")
 
 
 @pytest.fixture(scope="module")
@@ -183,7 +198,7 @@ def cfg(shipped_cfg):
     )
 
 
-@pytest.fixture(params=[DOUBLE, F32], ids=lambda b: b.name)
+@pytest.fixture(params=CONSTRAINED, ids=lambda b: b.name)
 def api(request, clib) -> Api:
     ffi, lib = clib
     return Api(ffi, lib, request.param)
@@ -589,9 +604,13 @@ def test_init_accepts_u_max_zero_as_no_limit(api, cfg):
     assert r.status == api.code("OK") and r.u != 0.0
 
 
+INITIAL_WEIGHTS = [
+    (name, i) for name, size in (("W1_0", "N1"), ("W2_0", "N2")) for i in range(MANIFEST.sizes[size])
+]
+
+
 @pytest.mark.parametrize("value", [NAN, INF, -INF], ids=["nan", "+inf", "-inf"])
-@pytest.mark.parametrize("index", range(5))
-@pytest.mark.parametrize("name", ["W1_0", "W2_0"])
+@pytest.mark.parametrize("name, index", INITIAL_WEIGHTS)
 def test_init_rejects_nonfinite_initial_weight(api, cfg, name, index, value):
     p = api.params(cfg)
     getattr(p, name)[index] = value
@@ -687,12 +706,13 @@ def test_reset_restores_initial_weights(api, cfg):
 
 def test_reset_uses_params_given_to_init(api, cfg):
     p = api.params(cfg)
-    p.W1_0 = [0.5, -1.5, 2.5, -3.5, 4.5]
+    given = [(-1.0) ** i * (i + 0.5) for i in range(len(p.W1_0))]
+    p.W1_0 = given
     c = api.new(cfg, p)
-    p.W1_0 = [9.0] * 5  # init copied the parameters: later edits must not leak in
+    p.W1_0 = [9.0] * len(given)  # init copied the parameters: later edits must not leak in
     api.step(c, *nominal(cfg))
     api.reset(c)
-    assert list(c.W1) == [0.5, -1.5, 2.5, -3.5, 4.5]
+    assert list(c.W1) == given
 
 
 def test_reset_null_does_not_crash(api):
@@ -711,8 +731,10 @@ def as_list(value) -> list[float]:
     return [float(v) for v in value] if not isinstance(value, (int, float)) else [float(value)]
 
 
-def test_params_default_equals_config(api, shipped_cfg):
-    ffi = api.ffi
+def test_params_default_equals_config(ctrl_build, clib, shipped_cfg):
+    """Every build of the manifest, the comparison build too."""
+    ffi, lib = clib
+    api = Api(ffi, lib, build_of(ctrl_build))
     defaults = ffi.new(f"{api.build.prefix}params_t *")
     api.params_default(defaults)
     expected_params = fill_params(ffi, DOUBLE.prefix, shipped_cfg)  # as doubles

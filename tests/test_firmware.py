@@ -12,8 +12,8 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import REPO, require_tool
-from verify import cross, firmware, qemu, static_analysis
+from conftest import MANIFEST, REPO, require_tool
+from verify import cross, firmware, native, qemu, static_analysis
 from verify.tolerances import F32_VS_DOUBLE, TARGET_DOUBLE_VS_HOST
 
 GENERATED = REPO / "generated"
@@ -34,6 +34,9 @@ def builds(tools, cfg, tmp_path_factory):
     return {(r.core, r.build): r for r in results}
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_every_core_and_build_replays_like_the_host_double_build(builds):
     assert set(builds) == {(c, b) for c in cross.CORES for b in cross.BUILDS}
     for (core, build), r in builds.items():
@@ -43,12 +46,18 @@ def test_every_core_and_build_replays_like_the_host_double_build(builds):
         assert all(ok for _, ok in r.checks), (core, build, r.checks)
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_the_comparison_tells_float_from_double(builds):
     # float really is float on the target: its error is far above the double build's bound
     for core in cross.CORES:
         assert builds[(core, "float")].replay_error > 100 * TARGET_DOUBLE_VS_HOST
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_float_image_on_m4f_has_no_double_arithmetic_and_the_check_sees_it_elsewhere(builds):
     assert builds[("cortex-m4f", "float")].double_symbols == []
     soft = builds[("cortex-m4f", "double")].double_symbols
@@ -57,6 +66,9 @@ def test_float_image_on_m4f_has_no_double_arithmetic_and_the_check_sees_it_elsew
     assert builds[("cortex-m3", "float")].double_symbols == []
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_no_heap_in_any_image_and_the_check_finds_malloc(builds, tools, tmp_path):
     assert all(r.heap_symbols == [] for r in builds.values())
     src = tmp_path / "uses_heap.c"
@@ -66,6 +78,9 @@ def test_no_heap_in_any_image_and_the_check_finds_malloc(builds, tools, tmp_path
     assert cross.heap_symbols(tc.undefined(obj)) == ["malloc"]
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_stack_static_bound_and_measured_high_water_mark(builds):
     for r in builds.values():
         assert r.stack_static.bounded
@@ -74,6 +89,9 @@ def test_stack_static_bound_and_measured_high_water_mark(builds):
     assert "expf" in builds[("cortex-m4f", "float")].stack_static.external
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_sizes_are_read_from_the_objects_and_images(builds):
     for r in builds.values():
         assert r.controller["text"] > 1000
@@ -81,6 +99,9 @@ def test_sizes_are_read_from_the_objects_and_images(builds):
         assert r.controller["data"] == r.controller["bss"] == 0  # no mutable globals
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_instruction_counts_per_step(builds):
     m4f = builds[("cortex-m4f", "float")].cost
     assert m4f.steps == 20
@@ -95,6 +116,9 @@ def test_m4_cycle_model_follows_the_manual():
     assert qemu.m4_cycles(mix) == 2 * 14 + 3 * 1 + 5 + 3 + 1
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_closed_loop_on_the_target_stays_inside_every_bound(tools, cfg, tmp_path):
     loops = firmware.measure_loops(cfg, GENERATED, tmp_path, 0.05)
     assert [lp.build for lp in loops] == list(cross.BUILDS)
@@ -106,10 +130,13 @@ def test_closed_loop_on_the_target_stays_inside_every_bound(tools, cfg, tmp_path
     assert np.all(single.vs_host < 1e-4)
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.qemu
 def test_a_wrong_gain_in_the_float_build_fails_the_replay(tools, cfg, tmp_path):
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
-    src = gen / "ehs_ctrl_f32.c"
+    src = gen / MANIFEST.build("f32").source
     text = src.read_text()
     assert "p->c[2] = 2.56e+02f;" in text
     src.write_text(text.replace("p->c[2] = 2.56e+02f;", "p->c[2] = 2.5856e+02f;"))  # c3 + 1 %
@@ -131,6 +158,10 @@ def analysis(tools):
     return static_analysis.run(GENERATED)
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.cppcheck
+@pytest.mark.clang_tidy
 def test_static_analysis_leaves_only_explained_findings(analysis):
     assert static_analysis.unexplained(analysis) == []
     tools_seen = {f.tool for f in analysis.findings}
@@ -138,15 +169,56 @@ def test_static_analysis_leaves_only_explained_findings(analysis):
     assert not [f for f in analysis.findings if f.tool in ("cppcheck", "gcc-analyzer")]
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.cppcheck
+@pytest.mark.clang_tidy
 def test_an_unexplained_finding_fails(analysis):
-    bogus = static_analysis.Finding("misra", "misra-c2012-99.9", "ehs_ctrl.c", 1, "made up")
+    source = MANIFEST.build("log").source
+    bogus = static_analysis.Finding("misra", "misra-c2012-99.9", source, 1, "made up")
     worse = static_analysis.Analysis((*analysis.findings, bogus), analysis.versions,
                                      analysis.explained)  # fmt: skip
-    assert static_analysis.unexplained(worse) == ["misra misra-c2012-99.9 (ehs_ctrl.c:1: made up)"]
+    assert static_analysis.unexplained(worse) == [f"misra misra-c2012-99.9 ({source}:1: made up)"]
 
 
+@pytest.mark.slow
+@pytest.mark.firmware
+@pytest.mark.valgrind
 def test_callgrind_counts_per_step(tools, cfg, tmp_path):
     require_tool("valgrind")
-    per_step = firmware.measure_host(cfg, GENERATED, tmp_path, steps=200)
+    per_step = native.measure_host(cfg, GENERATED, tmp_path, steps=200)
     assert set(per_step) == set(cross.BUILDS)
     assert all(500 < v < 20000 for v in per_step.values())
+
+
+def test_the_rate_requirement_is_read_only_from_a_full_report_of_this_build(cfg, tmp_path):
+    """verify.firmware takes the sample-time requirement from `make verify`'s JSON only when
+    that run verified this config and these generated files in full; else it says why not."""
+    import json
+
+    from codegen import manifest
+    from verify import sampling
+
+    report = tmp_path / "verification.json"
+    d = f"{cfg.implementation.delay:g}"
+    full = {
+        "config_sha256": cfg.digest(),
+        "generated_files": manifest.load(GENERATED).files,
+        "quick": False,
+        "ts_map": {"plants": list(sampling.REPORT_PLANTS), "largest_ts": {d: 6.5e-5}},
+    }
+    cases = {
+        "missing": None,
+        "of another config": {**full, "config_sha256": "0" * 64},
+        "of other generated files": {**full, "generated_files": {}},
+        "a --quick run": {**full, "quick": True},
+        "maps other plants": {**full, "ts_map": {**full["ts_map"], "plants": ["nominal"]}},
+    }
+    for why, data in cases.items():
+        report.unlink(missing_ok=True)
+        if data is not None:
+            report.write_text(json.dumps(data))
+        ts, reason = firmware._report_ts(cfg, GENERATED, report)
+        assert ts is None and (why in reason or data is None), (why, reason)
+    report.write_text(json.dumps(full))
+    assert firmware._report_ts(cfg, GENERATED, report) == (6.5e-5, "")

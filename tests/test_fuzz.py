@@ -11,7 +11,9 @@ import pytest
 
 from conftest import IN_CI, REPO, require_tool
 from verify import fuzz
-from verify.cross import BUILDS
+from verify.cross import BUILDS, firmware_build
+
+pytestmark = [pytest.mark.slow, pytest.mark.clang]
 
 GENERATED = REPO / "generated"
 # about a minute in CI over both builds; a short smoke run locally
@@ -20,7 +22,12 @@ SECONDS = float(os.environ.get("EHS_FUZZ_SECONDS", 30 if IN_CI else 5))
 
 @pytest.fixture(scope="module")
 def tools():
-    for name in ("clang", "llvm-profdata", "llvm-cov"):
+    require_tool("clang")
+
+
+@pytest.fixture(scope="module")
+def llvm_cov(tools):
+    for name in ("llvm-profdata", "llvm-cov"):
         require_tool(name)
 
 
@@ -33,8 +40,9 @@ def test_a_bounded_fuzzing_run_finds_nothing(tools, build, tmp_path):
     assert r.corpus_out >= r.corpus_in
 
 
+@pytest.mark.llvm_cov
 @pytest.mark.parametrize("build", list(BUILDS))
-def test_the_committed_corpus_covers_the_runtime(tools, build, tmp_path):
+def test_the_committed_corpus_covers_the_runtime(llvm_cov, build, tmp_path):
     cov = fuzz.coverage(GENERATED, build, fuzz.CORPUS / build, tmp_path)
     # what stays uncovered: the NULL-pointer guards and reset of an uninitialised instance,
     # which the target never exercises (tests/test_faults.py does)
@@ -45,7 +53,7 @@ def test_the_committed_corpus_covers_the_runtime(tools, build, tmp_path):
 def test_the_corpus_catches_a_planted_defect(tools, tmp_path):
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
-    src = gen / "ehs_ctrl.c"
+    src = gen / firmware_build(gen, "double")[0].source
     safe = "    out->u = 0.0;  /* the safe value, until a valid u replaces it */\n"
     assert safe in src.read_text()
     src.write_text(src.read_text().replace(safe, ""))  # errors now leave u unset

@@ -1,4 +1,5 @@
-"""generated/ is reproducible, compiles warning-free under gcc and clang, exports only ehs_*."""
+"""generated/ is reproducible, compiles warning-free under gcc and clang, and each object
+exports only its own prefix (the manifest's)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,9 @@ import pytest
 
 from codegen import emit
 from codegen.__main__ import main as codegen_main
-from conftest import REPO, require_tool
+from conftest import GENERATED, MANIFEST, REPO, build_params, require_tool
 
-GENERATED = REPO / "generated"
-SOURCES = sorted(p.name for p in GENERATED.glob("*.c"))
+SOURCES = sorted(MANIFEST.sources)
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion"]
 # libm functions a float build may call: the single-precision ones.
 FLOAT_MATH = {"expf", "sqrtf", "tanhf", "sinf", "cosf", "fabsf", "logf", "powf"}
@@ -41,10 +41,11 @@ def test_check_command_fails_on_drift(tmp_path, capsys):
     shutil.copytree(GENERATED, copy)
     config = str(REPO / "configs" / "paper.toml")
     assert codegen_main(["check", "--config", config, "--out", str(copy)]) == 0
-    with (copy / "ehs_ctrl.c").open("a") as fh:
+    edited = MANIFEST.build("log").source
+    with (copy / edited).open("a") as fh:
         fh.write("/* hand edit */\n")
     assert codegen_main(["check", "--config", config, "--out", str(copy)]) == 1
-    assert "ehs_ctrl.c" in capsys.readouterr().err
+    assert f"{copy / edited}: differs" in capsys.readouterr().err
 
 
 def test_generate_rejects_a_bad_config_and_writes_nothing(tmp_path, capsys):
@@ -58,7 +59,7 @@ def test_generate_rejects_a_bad_config_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("cc", ["gcc", "clang"])
+@pytest.mark.parametrize("cc", ["gcc", pytest.param("clang", marks=pytest.mark.clang)])
 @pytest.mark.parametrize("source", SOURCES)
 def test_strict_compile(cc, source, tmp_path):
     exe = require_tool(cc)
@@ -75,36 +76,51 @@ def _objects(tmp_path: Path, opt: str = "-O2") -> list[Path]:
     return objs
 
 
-def test_only_ehs_symbols_are_exported(tmp_path):
+def _exported(obj: Path) -> list[str]:
+    return run(["nm", "-g", "--defined-only", str(obj)]).stdout.split()[2::3]
+
+
+def test_each_object_exports_only_its_own_prefix(tmp_path):
+    """A build's object only <its prefix>*, and none of a longer prefix of another build
+    (<p>_f32_ starts with <p>_); the plant's and certificate's objects no controller symbol."""
     require_tool("nm")
-    for obj in _objects(tmp_path):
-        names = run(["nm", "-g", "--defined-only", str(obj)]).stdout.split()[2::3]
-        assert names, obj.name
-        assert all(n.startswith("ehs_") for n in names), (obj.name, names)
+    objects = dict(zip(SOURCES, _objects(tmp_path), strict=True))
+    prefixes = [b.prefix for b in MANIFEST.builds]
+    for b in MANIFEST.builds:
+        names = _exported(objects[b.source])
+        others = [p for p in prefixes if p != b.prefix and p.startswith(b.prefix)]
+        assert names and all(n.startswith(b.prefix) for n in names), (b.source, names)
+        assert not [n for n in names if any(n.startswith(p) for p in others)], (b.source, names)
+    for source in (MANIFEST.plant["source"], MANIFEST.lyapunov["source"]):
+        names = _exported(objects[source])
+        assert names and all(n.startswith("ehs_") for n in names), (source, names)
+        assert not [n for n in names if any(n.startswith(p) for p in prefixes)], (source, names)
 
 
-def test_float_build_calls_only_float_math(tmp_path):
+@pytest.mark.parametrize("build", build_params(lambda b: b.real == "float"))
+def test_float_build_calls_only_float_math(build, tmp_path):
     require_tool("nm")
     obj = tmp_path / "f32.o"
-    run(["gcc", *STRICT, "-O0", "-c", str(GENERATED / "ehs_ctrl_f32.c"), "-o", str(obj)])
+    run(["gcc", *STRICT, "-O0", "-c", str(GENERATED / build.source), "-o", str(obj)])
     undefined = set(run(["nm", "-u", str(obj)]).stdout.split()[1::2])
     assert undefined, "expected libm calls"
     assert undefined <= FLOAT_MATH, undefined - FLOAT_MATH
 
 
 def test_all_builds_link_into_one_program(tmp_path):
+    """Every header of the manifest in one unit, every build initialised from its defaults:
+    the program exits 1 if an init does not return its build's OK."""
     main = tmp_path / "main.c"
+    builds = MANIFEST.builds
     main.write_text(
-        '#include "ehs_ctrl.h"\n#include "ehs_ctrl_f32.h"\n#include "ehs_ctrl_quad.h"\n'
-        '#include "ehs_plant.h"\n'
-        "int main(void) {\n"
-        "  ehs_ctrl_params_t p; ehs_ctrl_t c; ehs_ctrl_f32_params_t pf; ehs_ctrl_f32_t cf;\n"
-        "  ehs_ctrl_quad_params_t pq; ehs_ctrl_quad_t cq;\n"
-        "  ehs_ctrl_params_default(&p); ehs_ctrl_f32_params_default(&pf);\n"
-        "  ehs_ctrl_quad_params_default(&pq);\n"
-        "  return ehs_ctrl_init(&c, &p) | ehs_ctrl_f32_init(&cf, &pf)\n"
-        "         | ehs_ctrl_quad_init(&cq, &pq);\n"
-        "}\n"
+        "".join(f'#include "{h}"\n' for h in MANIFEST.headers)
+        + "int main(void) {\n  int status = 0;\n"
+        + "".join(
+            f"  {{ {b.prefix}params_t p; {b.prefix}t c; {b.prefix}params_default(&p);\n"
+            f"    status |= {b.prefix}init(&c, &p) != {b.macro}OK; }}\n"
+            for b in builds
+        )
+        + "  return status;\n}\n"
     )
     exe = tmp_path / "main"
     run(

@@ -8,7 +8,7 @@ import sympy as sp
 
 from codegen import backstepping, inspect
 from codegen.__main__ import main as codegen_main
-from codegen.backstepping import kernel_params
+from codegen.parameters import kernel_params
 from conftest import REPO
 from verify import points
 
@@ -70,6 +70,6 @@ def test_cli_unknown_name_lists_the_names(capsys):
 
 def test_derivation_document_is_written(tmp_path):
     out = tmp_path / "derivation.md"
-    assert codegen_main(["inspect", "--docs", str(out), "--config", CONFIG]) == 0
+    assert codegen_main(["inspect", "--out", str(tmp_path), "--config", CONFIG]) == 0
     text = out.read_text()
     assert text.count("```math") == len(inspect.DOC_TERMS)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import build_params
 from verify import kernel, points
 from verify import tolerances as tol
 
 N = 10_000
-PREFIXES = {"log": "ehs_ctrl_", "quadratic": "ehs_ctrl_quad_"}
 
 
 @pytest.fixture(scope="module")
@@ -17,16 +17,22 @@ def pts(cfg):
     return points.sample(cfg, N, seed=7)
 
 
-@pytest.fixture(scope="module", params=sorted(PREFIXES))
-def evaluated(request, cfg, clib, pts):
-    barrier = request.param
-    ffi, lib = clib
+@pytest.fixture(scope="module", params=build_params(lambda b: b.real == "double"))
+def evaluated(request, cfg, compiled, pts):
+    """Each double build of the manifest (the product and the comparison), by its barrier."""
+    b = request.param
+    ffi, lib = compiled.ffi, compiled.lib
     return (
-        barrier,
-        kernel.evaluate_c(ffi, lib, PREFIXES[barrier], cfg, pts),
-        kernel.evaluate_casadi(cfg, pts, barrier),
-        kernel.evaluate_reference(cfg, pts, barrier),
+        b,
+        kernel.evaluate_c(ffi, lib, b.prefix, cfg, pts),
+        kernel.evaluate_casadi(cfg, pts, b.barrier),
+        kernel.evaluate_reference(cfg, pts, b.barrier),
     )
+
+
+def ok(lib, b) -> int:
+    """The build's OK status, as compiled."""
+    return getattr(lib, f"{b.macro}OK")
 
 
 def test_points_are_inside_the_barriers(cfg, pts):
@@ -37,9 +43,9 @@ def test_points_are_inside_the_barriers(cfg, pts):
     assert np.all(np.abs(ref["z"]).max(axis=0) > 0.9 * np.asarray(cfg.controller.kb))
 
 
-def test_every_point_steps_ok(evaluated):
-    _, c, _, _ = evaluated
-    assert np.all(c["status"] == 0)
+def test_every_point_steps_ok(evaluated, compiled):
+    b, c, _, _ = evaluated
+    assert np.all(c["status"] == ok(compiled.lib, b))
 
 
 @pytest.mark.parametrize("output", kernel.OUTPUTS)
@@ -54,21 +60,21 @@ def test_c_matches_independent_reference(evaluated, output):
     assert tol.normwise_error(c[output], ref[output]) <= tol.C_VS_REFERENCE
 
 
-def test_float_build_error_is_bounded(cfg, clib, pts):
-    ffi, lib = clib
+def test_float_build_error_is_bounded(cfg, compiled, pts):
+    ffi, lib, m = compiled
     p32 = kernel.as_float32(pts)
-    c64 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", cfg, p32)
-    c32 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_f32_", cfg, p32)
-    assert np.all(c32["status"] == 0)
+    c64 = kernel.evaluate_c(ffi, lib, m.build("log").prefix, cfg, p32)
+    c32 = kernel.evaluate_c(ffi, lib, m.build("f32").prefix, cfg, p32)
+    assert np.all(c32["status"] == ok(lib, m.build("f32")))
     errors = {o: tol.normwise_error(c32[o], c64[o]) for o in kernel.OUTPUTS}
     assert max(errors.values()) <= tol.F32_VS_DOUBLE, errors
     # It really is a float computation: not bit-identical to double.
     assert errors["u"] > 0
 
 
-def test_a_perturbed_law_is_caught(cfg, clib, pts):
+def test_a_perturbed_law_is_caught(cfg, compiled, pts):
     """The comparison can fail: a 1e-9 change of one gain shows up against the reference."""
-    ffi, lib = clib
+    ffi, lib, m = compiled
     import dataclasses
 
     ct = dataclasses.replace(
@@ -76,6 +82,6 @@ def test_a_perturbed_law_is_caught(cfg, clib, pts):
         c=(cfg.controller.c[0], cfg.controller.c[1], cfg.controller.c[2] * (1 + 1e-9)),
     )
     perturbed = dataclasses.replace(cfg, controller=ct)
-    c = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", perturbed, pts)
+    c = kernel.evaluate_c(ffi, lib, m.build("log").prefix, perturbed, pts)
     ref = kernel.evaluate_reference(cfg, pts)
     assert tol.normwise_error(c["u"], ref["u"]) > tol.C_VS_REFERENCE

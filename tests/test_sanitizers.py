@@ -5,17 +5,20 @@ out-of-bounds write to show that the sanitizers are really on in that set-up."""
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 
 import pytest
 
-from conftest import IN_CI, REPO, require_tool
+from conftest import IN_CI, MANIFEST, REPO, require_tool
 from verify.build import SANITIZE_ENV
 
+pytestmark = [pytest.mark.slow, pytest.mark.sanitizers]
+
 SANITIZED_TESTS = ("test_faults.py", "test_kernel.py", "test_closed_loop.py", "test_lyapunov.py")
+PRODUCT = MANIFEST.build("log")
 
 
 def _sanitized_env(cache) -> dict[str, str]:
@@ -44,32 +47,40 @@ def _sanitized_env(cache) -> dict[str, str]:
 
 def test_host_tests_pass_under_asan_and_ubsan(tmp_path):
     env = _sanitized_env(tmp_path / "cache")
+    junit = tmp_path / "junit.xml"
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-         *(str(REPO / "tests" / t) for t in SANITIZED_TESTS), "--basetemp", str(tmp_path / "t")],
+         *(str(REPO / "tests" / t) for t in SANITIZED_TESTS), "--basetemp", str(tmp_path / "t"),
+         "--junitxml", str(junit)],
         cwd=REPO, env=env, capture_output=True, text=True,
     )  # fmt: skip
     tail = (proc.stdout + proc.stderr)[-3000:]
     assert proc.returncode == 0, tail
-    passed = re.search(r"(\d+) passed", proc.stdout)
-    assert passed and int(passed.group(1)) > 400, tail
+    # every test of every file ran and passed: none failed, errored or was skipped
+    cases = ET.parse(junit).getroot().findall(".//testcase")
+    outcomes = [(c.get("classname"), [e.tag for e in c]) for c in cases]
+    assert not [o for o in outcomes if set(o[1]) & {"failure", "error", "skipped"}], tail
+    files = {name.split(".")[-1] for name, _ in outcomes}
+    assert files == {t.removesuffix(".py") for t in SANITIZED_TESTS}, files
+    assert len(cases) > 400, tail
     assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr, tail
 
 
 # Each planted defect is one only its sanitizer sees: the index past an array inside the
 # instance struct stays inside the struct (UBSan's bounds check); zeroing one real too many of
 # step's local dW1 writes past a stack array through a pointer (ASan).
+P, M = PRODUCT.prefix, PRODUCT.macro
 PLANTED = {
     "undefined": (
-        "for (i = 0; i < EHS_CTRL_N1; ++i) {\n        c->W1[i] = c->p.W1_0[i];",
-        "i < EHS_CTRL_N1",
-        "i <= EHS_CTRL_N1",
+        f"for (i = 0; i < {M}N1; ++i) {{\n        c->W1[i] = c->p.W1_0[i];",
+        f"i < {M}N1",
+        f"i <= {M}N1",
         "out of bounds",
     ),
     "address": (
-        "    ehs_ctrl_zero(dW1, EHS_CTRL_N1);\n    ehs_ctrl_zero(dW2, EHS_CTRL_N2);\n    if (!",
-        "ehs_ctrl_zero(dW1, EHS_CTRL_N1)",
-        "ehs_ctrl_zero(dW1, EHS_CTRL_N1 + 1)",
+        f"    {P}zero(dW1, {M}N1);\n    {P}zero(dW2, {M}N2);\n    if (!",
+        f"{P}zero(dW1, {M}N1)",
+        f"{P}zero(dW1, {M}N1 + 1)",
         "stack-buffer-overflow",
     ),
 }
@@ -80,18 +91,18 @@ def test_the_sanitizers_catch_a_planted_defect(sanitizer, tmp_path):
     where, old, new, report = PLANTED[sanitizer]
     gen = tmp_path / "generated"
     shutil.copytree(REPO / "generated", gen)
-    src = gen / "ehs_ctrl.c"
+    src = gen / PRODUCT.source
     text = src.read_text()
     assert where in text
     src.write_text(text.replace(where, where.replace(old, new)))
     script = (
         "from verify import build\n"
         f"ffi, lib = build.build({str(gen)!r}, {str(tmp_path / 'cache')!r})\n"
-        "p = ffi.new('ehs_ctrl_params_t *'); lib.ehs_ctrl_params_default(p)\n"
-        "c = ffi.new('ehs_ctrl_t *'); lib.ehs_ctrl_init(c, p)\n"
-        "i = ffi.new('ehs_ctrl_input_t *'); o = ffi.new('ehs_ctrl_output_t *')\n"
+        f"p = ffi.new('{P}params_t *'); lib.{P}params_default(p)\n"
+        f"c = ffi.new('{P}t *'); lib.{P}init(c, p)\n"
+        f"i = ffi.new('{P}input_t *'); o = ffi.new('{P}output_t *')\n"
         "i.x = [0.0349, 0.1745, 78.54]; i.yd = [0.0, 0.5236, 0.0, -0.5236]\n"
-        "lib.ehs_ctrl_step(c, i, o)\n"
+        f"lib.{P}step(c, i, o)\n"
     )
     proc = subprocess.run(
         [sys.executable, "-c", script], cwd=REPO, env=_sanitized_env(tmp_path / "cache"),

@@ -8,9 +8,9 @@ import subprocess
 
 import pytest
 
-from codegen import config, emit
+from codegen import config, emit, manifest
 from codegen.__main__ import main as codegen_main
-from conftest import REPO, require_tool
+from conftest import GENERATED, MANIFEST, REPO, require_tool
 
 PAPER = REPO / "configs" / "paper.toml"
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion"]
@@ -78,29 +78,35 @@ def test_a_custom_prefix_builds_and_links_beside_the_default(tmp_path):
     nm = require_tool("nm")
     out = tmp_path / "pump"
     assert generate("--config", str(PAPER), "--out", str(out), "--prefix", "pump_ctl") == 0
+    pump = manifest.load(out)
+    assert [b.role for b in pump.builds] == [b.role for b in MANIFEST.builds]
+    assert [b.prefix for b in pump.builds] == ["pump_ctl_", "pump_ctl_f32_", "pump_ctl_quad_"]
     objs = []
-    for stem in ("pump_ctl", "pump_ctl_f32", "pump_ctl_quad"):
-        obj = tmp_path / f"{stem}.o"
-        subprocess.run([gcc, *STRICT, "-O2", "-c", str(out / f"{stem}.c"), "-o", str(obj)],
+    for b in pump.builds:
+        obj = tmp_path / b.source.replace(".c", ".o")
+        subprocess.run([gcc, *STRICT, "-O2", "-c", str(out / b.source), "-o", str(obj)],
                        check=True)  # fmt: skip
         names = subprocess.run([nm, "-g", "--defined-only", str(obj)], capture_output=True,
                                text=True, check=True).stdout.split()[2::3]  # fmt: skip
-        assert names and all(n.startswith(f"{stem}_") for n in names), names
+        assert names and all(n.startswith(b.prefix) for n in names), names
         objs.append(obj)
-    default = tmp_path / "ehs_ctrl.o"
-    subprocess.run([gcc, *STRICT, "-c", str(REPO / "generated" / "ehs_ctrl.c"), "-o", str(default)],
+    ours, theirs = MANIFEST.build("log"), pump.build("log")
+    default = tmp_path / "default.o"
+    subprocess.run([gcc, *STRICT, "-c", str(GENERATED / ours.source), "-o", str(default)],
                    check=True)  # fmt: skip
     main = tmp_path / "main.c"
     main.write_text(
-        '#include "ehs_ctrl.h"\n#include "pump_ctl.h"\n'
+        f'#include "{ours.header}"\n#include "{theirs.header}"\n'
         "int main(void) {\n"
-        "  ehs_ctrl_params_t p; ehs_ctrl_t c; pump_ctl_params_t q; pump_ctl_t d;\n"
-        "  ehs_ctrl_params_default(&p); pump_ctl_params_default(&q);\n"
-        "  return ehs_ctrl_init(&c, &p) | pump_ctl_init(&d, &q) | (PUMP_CTL_OK != 0);\n"
+        f"  {ours.prefix}params_t p; {ours.prefix}t c; {theirs.prefix}params_t q;"
+        f" {theirs.prefix}t d;\n"
+        f"  {ours.prefix}params_default(&p); {theirs.prefix}params_default(&q);\n"
+        f"  return ({ours.prefix}init(&c, &p) != {ours.macro}OK)"
+        f" | ({theirs.prefix}init(&d, &q) != {theirs.macro}OK);\n"
         "}\n"
     )
     exe = tmp_path / "main"
-    subprocess.run([gcc, *STRICT, "-I", str(out), "-I", str(REPO / "generated"), str(main),
+    subprocess.run([gcc, *STRICT, "-I", str(out), "-I", str(GENERATED), str(main),
                     *map(str, objs), str(default), "-lm", "-o", str(exe)], check=True)  # fmt: skip
     assert subprocess.run([str(exe)]).returncode == 0
 

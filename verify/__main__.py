@@ -1,14 +1,14 @@
 """``python -m verify``: every check of the compiled controller, one table, and the report.
 
-Writes ``docs/verification.md`` with ``docs/figures/*.png`` (deterministic: no timings), and
-``build/report/verification.html`` (self-contained, figures embedded) with
-``build/report/verification.json`` (every number, the runs' timings, the figures' data).
-Exits 1 if any check fails, 2 if the C cannot be built or the config is invalid.
+Writes ``verification.md`` with ``figures/*.png`` into ``--out`` (deterministic: no timings;
+``make verify``: build/report, ``make docs``: docs), and ``verification.html`` (self-contained,
+figures embedded) with ``verification.json`` (every number, the runs' timings, the figures'
+data) into ``--data`` (build/report, never docs/). Exits 1 if any check fails, 2 if the C
+cannot be built or the config is invalid.
 """
 
 from __future__ import annotations
 
-import argparse
 import base64
 import concurrent.futures as cf
 import dataclasses
@@ -16,7 +16,6 @@ import html
 import json
 import math
 import os
-import re
 import sys
 import time
 from pathlib import Path
@@ -24,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen import config
-from verify import ablation, build, constraints, figures, report, sampling
+from verify import ablation, build, cli, constraints, figures, report, sampling
 
 
 def _fmt(v) -> str:
@@ -225,8 +224,9 @@ def markdown(
             else []
         ),
         f"Scenario `configs/{cfg.name}.toml` (config sha256 `{cfg.digest()[:16]}`), written by"
-        " `make verify`. Every number below comes from that run; timings are in",
-        "`build/report/verification.html`.",
+        " `python -m verify` (`make verify` into build/report/, `make docs` into docs/). Every",
+        "number below comes from that run; its run times are in `verification.html` and"
+        " `verification.json` (build/report/), not here.",
         "",
         "## Findings",
         "",
@@ -249,8 +249,10 @@ def markdown(
             f"| {r.quantity.replace('|', '&#124;')} | {_fmt(r.value)} | {_fmt(r.bound)} |"
             f" {_fmt(r.margin)} | {_result(r)} | {r.note} |"
         )
-    lines += ["", "## Figures", ""]
-    lines += [f"![{name}](figures/{name})" for name in figs]
+    lines += ["", "## Figures"]
+    caption = figures.captions(cfg, rep)
+    for name in figs:
+        lines += ["", f"![{name}](figures/{name})", "", caption.get(name, name)]
     return "\n".join(lines) + "\n"
 
 
@@ -261,9 +263,10 @@ def html_page(cfg: config.Config, rep: report.Report, figs: dict[str, bytes]) ->
         f"<td>{_fmt(r.margin)}</td><td>{_result(r)}</td><td>{html.escape(r.note)}</td></tr>"
         for r in rep.rows
     )
+    caption = figures.captions(cfg, rep)
     imgs = "".join(
         f"<figure><img alt='{n}' src='data:image/png;base64,{base64.b64encode(b).decode()}'>"
-        f"<figcaption>{n}</figcaption></figure>"
+        f"<figcaption>{n}: {html.escape(caption.get(n, ''))}</figcaption></figure>"
         for n, b in figs.items()
     )
     timing = "".join(f"<li>{html.escape(k)}: {v:.2f} s</li>" for k, v in rep.timings.items())
@@ -358,51 +361,56 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
     }
 
 
-_BANNER_DIGEST = re.compile(r"config sha256 ([0-9a-f]{64})")
-
-
-def built_from(generated: Path, cfg: config.Config) -> None:
-    """ValueError unless generated/ was written from this very config (its banner's digest):
-    the report must never verify one build under another config's name."""
-    header = Path(generated) / "ehs_ctrl.h"
-    try:
-        found = _BANNER_DIGEST.search(header.read_text(encoding="utf-8"))
-    except OSError:
-        return  # the build names the missing files
-    if found is None or found.group(1) != cfg.digest():
-        raise ValueError(
-            f"{generated}: written from another config (sha256"
-            f" {found.group(1)[:16] if found else '?'}...) than {cfg.name}.toml (sha256"
-            f" {cfg.digest()[:16]}...): run `make generate CONFIG=...` (or `python -m codegen"
-            " generate --config ... --out DIR` and `--generated DIR`) first"
-        )
-
-
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--points", type=int, default=10_000, help="back-to-back sample points")
+    ap = cli.parser("python -m verify", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
     ap.add_argument(
-        "--cache", type=Path, default=None, help="cffi build folder (default: user cache)"
+        "--generated", type=Path, default=Path("generated"), help="the C of that scenario"
     )
-    ap.add_argument("--workers", type=int, default=os.cpu_count(), help="processes for the maps")
-    ap.add_argument("--map-points", type=int, default=41, help="Ts grid of the sample-time map")
-    ap.add_argument("--scenarios", type=int, default=40, help="drawn by the ablation search")
-    ap.add_argument("--bounds-seconds", type=float, default=30.0, help="budget of the proofs")
+    ap.add_argument("--points", type=cli.count, default=10_000, help="back-to-back sample points")
+    ap.add_argument(
+        "--cache", type=Path, default=None, help="cffi build folder; None: the user cache"
+    )
+    ap.add_argument(
+        "--workers", type=cli.count, default=os.cpu_count(), help="processes for the maps"
+    )
+    ap.add_argument(
+        "--map-points",
+        type=cli.count,
+        default=sampling.TS_POINTS,
+        help="Ts grid of the sample-time map (>= 2)",
+    )
+    ap.add_argument("--scenarios", type=cli.count, default=40, help="drawn by the ablation search")
+    ap.add_argument(
+        "--bounds-seconds", type=cli.positive, default=30.0, help="budget of the proofs [s]"
+    )
     ap.add_argument(
         "--quick",
         action="store_true",
         help="a smoke run for the tests: 3 map points, nominal plant, 2 search scenarios, 5 s of"
         " proofs, no misprint builds (its numbers are not the report's)",
     )
-    ap.add_argument("--docs", type=Path, default=Path("docs"), help="where the Markdown goes")
-    ap.add_argument("--out", type=Path, default=Path("build/report"), help="HTML and JSON")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/report"),
+        help="folder of verification.md and figures/ (`make docs`: docs)",
+    )
+    ap.add_argument(
+        "--data",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/report"),
+        help="folder of verification.html and verification.json (run times included)",
+    )
     args = ap.parse_args(argv)
+    if args.map_points < 2:
+        ap.error(f"argument --map-points: {args.map_points}: must be an integer >= 2")
     t0 = time.perf_counter()
+    cfg, man = cli.load(args.config, args.generated)
+    cli.output_folders(args.out, args.data)  # before the runs, not after
     try:
-        cfg = config.load(args.config)
-        built_from(args.generated, cfg)
         print(f"building {args.generated} with cffi ...", flush=True)
         ffi, lib = build.build(args.generated, args.cache)
     except (ValueError, build.BuildError) as e:
@@ -432,16 +440,22 @@ def main(argv: list[str] | None = None) -> int:
     rep.timings["total"] = time.perf_counter() - t0
 
     print(table_text(rep))
-    (args.docs / "figures").mkdir(parents=True, exist_ok=True)
-    for name, png in figs.items():
-        (args.docs / "figures" / name).write_bytes(png)
-    (args.docs / "verification.md").write_text(markdown(cfg, rep, figs, args.quick))
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "verification.html").write_text(html_page(cfg, rep, figs))
-    (args.out / "verification.json").write_text(json.dumps(json_data(cfg, rep), indent=1))
+    data = json_data(cfg, rep)
+    # what verify.firmware checks before it takes the map's requirement from this file
+    data["quick"] = args.quick  # a smoke run's map is not the requirement
+    data["generated_files"] = man.files  # sha256 of each file of the C that was verified
+    try:
+        (args.out / "figures").mkdir(exist_ok=True)
+        for name, png in figs.items():
+            (args.out / "figures" / name).write_bytes(png)
+        (args.out / "verification.md").write_text(markdown(cfg, rep, figs, args.quick))
+        (args.data / "verification.html").write_text(html_page(cfg, rep, figs))
+        (args.data / "verification.json").write_text(json.dumps(data, indent=1))
+    except OSError as e:
+        raise cli.fail(f"cannot write the report: {e}") from None
     print(
-        f"\nwrote {args.docs / 'verification.md'}, {args.docs / 'figures'}/,"
-        f" {args.out / 'verification.html'}, {args.out / 'verification.json'}"
+        f"\nwrote {args.out / 'verification.md'}, {args.out / 'figures'}/,"
+        f" {args.data / 'verification.html'}, {args.data / 'verification.json'}"
     )
     print(f"wall time {rep.timings['total']:.1f} s")
     failed = len(rep.failed)

@@ -21,7 +21,6 @@ also when that is nothing.
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import dataclasses
 import os
@@ -33,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import config, emit
+from codegen import emit, manifest
 from codegen.config import Config
 from codegen.plant import param_values
-from verify import build, simulate
+from verify import build, cli, simulate
 from verify.campaign import initial_state
 from verify.reference import reference_signal
 
@@ -161,10 +160,8 @@ def run(task: Task) -> Outcome:
     """One variant in one scenario (in a worker process)."""
     cfg, tr = trajectory(task)
     v = VARIANTS[task.variant]
-    names = simulate.status_names(
-        build.shared(dict(task.libraries)[v.library], task.cache)[1],
-        simulate.BUILDS[v.barrier][0],
-    )
+    lib = build.shared(dict(task.libraries)[v.library], task.cache)[1]
+    names = simulate.status_names(lib, simulate.prefix_of(lib, v.barrier))
     bad = np.nonzero(tr.status < 0)[0]
     z1 = tr.z[tr.t > SETTLE, 0] if tr.t[-1] > SETTLE else np.full(1, np.nan)
     with np.errstate(invalid="ignore"):
@@ -190,7 +187,7 @@ def normalised_build(cfg: Config, cache: Path) -> Path:
     """generated/ with the comparison build as the normalised quadratic, in the cache folder
     (rendered and compiled once per config)."""
     folder = Path(cache) / "ablation" / cfg.digest()[:16]
-    if not (folder / "ehs_ctrl_quad.c").is_file():
+    if not (folder / manifest.NAME).is_file():
         emit.write(emit.render(cfg, comparison="normalised"), folder)
     build.build(folder, cache)
     return folder
@@ -329,15 +326,17 @@ def search(
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify.ablation", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--workers", type=int, default=os.cpu_count())
-    ap.add_argument("--scenarios", type=int, default=40, help="drawn by the search")
-    ap.add_argument("--seed", type=int, default=20261215)
+    ap = cli.parser("python -m verify.ablation", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+    ap.add_argument("--workers", type=cli.count, default=os.cpu_count(), help="processes")
+    ap.add_argument("--scenarios", type=cli.count, default=40, help="drawn by the search")
+    ap.add_argument("--seed", type=int, default=20261215, help="of the search")
     args = ap.parse_args(argv)
+    cfg, _ = cli.load(args.config, args.generated)
     try:
-        cfg = config.load(args.config)
         cache = build.default_cache()
         build.build(args.generated, cache)
     except (ValueError, build.BuildError) as e:

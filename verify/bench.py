@@ -11,12 +11,14 @@ otherwise run, side by side in one process, with medians of repeats and ratios t
 3. The toolchain: rendering generated/, and the cffi build cold and cached.
 
 Figures only: the machine is shared and noisy, so nothing here is asserted. Writes
-``docs/benchmarks.md`` with the machine it ran on.
+``benchmarks.md`` (with the machine it ran on) into ``--out`` (``make bench``: build/bench;
+``make docs-measured``: docs, a snapshot that no CI run reproduces) and the same rows as
+``benchmarks.json`` into ``--data``.
 """
 
 from __future__ import annotations
 
-import argparse
+import json
 import os
 import platform
 import re
@@ -26,7 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -35,12 +37,11 @@ import scipy
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from codegen import config, emit
-from codegen.backstepping import kernel_params
+from codegen import emit
 from codegen.cprint import operation_counts
+from codegen.parameters import kernel_params
 from codegen.plant import Model, param_values
-from verify import build, firmware, reference, simulate, sympy_c
-from verify.cross import BUILDS
+from verify import build, cli, native, reference, simulate, sympy_c
 
 RECORDED = 2000  # samples of the host closed loop replayed by every step benchmark
 
@@ -94,9 +95,11 @@ def step_rows(cfg, ffi, lib, rows: np.ndarray, repeats: int) -> list[Row]:
     m = len(rows)
     n_c = 100 * m  # steps per timed C call
     u_sum = ffi.new("double *")
-    for build_name, fn, dtype in (("double", "ehs_bench_step", np.float64),
-                                  ("float", "ehs_bench_step_f32", np.float32)):  # fmt: skip
-        prefix = BUILDS[build_name][1]
+    for build_name, role, fn, dtype in (
+        ("double", "log", "ehs_bench_step", np.float64),
+        ("float", "f32", "ehs_bench_step_f32", np.float32),
+    ):
+        prefix = simulate.prefix_of(lib, role)
         c = simulate.new_controller(ffi, lib, cfg, prefix=prefix)
         data = np.ascontiguousarray(rows, dtype=dtype)
         buf = ffi.from_buffer(f"{'double' if dtype == np.float64 else 'float'}[]", data)
@@ -122,14 +125,16 @@ def step_rows(cfg, ffi, lib, rows: np.ndarray, repeats: int) -> list[Row]:
 
     # our C through cffi, one call per step from Python
     c = simulate.new_controller(ffi, lib, cfg)
-    inp, res = ffi.new("ehs_ctrl_input_t *"), ffi.new("ehs_ctrl_output_t *")
+    p = simulate.prefix_of(lib)
+    inp, res = ffi.new(f"{p}input_t *"), ffi.new(f"{p}output_t *")
+    reset, step = getattr(lib, f"{p}reset"), getattr(lib, f"{p}step")
     py_rows = rows.tolist()
 
     def per_step():
-        lib.ehs_ctrl_reset(c)
+        reset(c)
         for row in py_rows:
             inp.x, inp.yd = row[:3], row[3:]
-            lib.ehs_ctrl_step(c, inp, res)
+            step(c, inp, res)
 
     out.append(Row("step", "ours, C step called from Python through cffi",
                    _median(per_step, repeats) / m))  # fmt: skip
@@ -187,7 +192,7 @@ def callgrind_rows(cfg, generated: Path, rows: np.ndarray) -> dict[str, float]:
         return {}
     with tempfile.TemporaryDirectory(prefix="ehs-bench-") as work:
         work = Path(work)
-        per = firmware.measure_host(cfg, generated, work, steps=len(rows))  # the same recording
+        per = native.measure_host(cfg, generated, work, steps=len(rows))  # the same recording
         name, so = sympy_c.compile_module(cfg)
         (work / "rows.bin").write_bytes(rows.tobytes())
         w0 = [*cfg.initial.W1, *cfg.initial.W2]
@@ -271,15 +276,17 @@ def loop_rows(cfg, ffi, lib, repeats: int) -> list[Row]:
                    note=f"timed over {short:g} s"))  # fmt: skip
 
     c = simulate.new_controller(ffi, lib, cfg)
-    inp, res = ffi.new("ehs_ctrl_input_t *"), ffi.new("ehs_ctrl_output_t *")
+    p = simulate.prefix_of(lib)
+    inp, res = ffi.new(f"{p}input_t *"), ffi.new(f"{p}output_t *")
+    reset, step = getattr(lib, f"{p}reset"), getattr(lib, f"{p}step")
 
     def scipy_loop():
-        lib.ehs_ctrl_reset(c)
+        reset(c)
         x = np.asarray(cfg.initial.x, float)
         for i in range(n):
             t0 = i * Ts
             inp.x, inp.yd = list(x), list(reference.reference_signal(cfg, t0))
-            lib.ehs_ctrl_step(c, inp, res)
+            step(c, inp, res)
             u = res.u
             sol = solve_ivp(lambda t, y, u=u: reference.plant_rhs(cfg, y, u, t), (t0, t0 + Ts),
                             x, method="RK45", rtol=1e-8, atol=1e-10)  # fmt: skip
@@ -330,8 +337,11 @@ def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int, cfg) -
     lines = [
         "# Benchmarks",
         "",
-        f"Written by `make bench` (`python -m verify.bench`), medians of {repeats} repeats, "
-        "every comparison side by side in one process. Machine: " + machine() + ".",
+        "Written by `python -m verify.bench` (`make bench` into build/bench/, `make "
+        f"docs-measured` into docs/), "
+        f"medians of {repeats} repeats, every comparison side by side in one process. A snapshot "
+        "of one machine, not reproduced by CI: times differ from run to run and machine to "
+        "machine. Machine: " + machine() + ".",
         "",
         "## Controller step",
         "",
@@ -393,15 +403,34 @@ def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int, cfg) -
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify.bench", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"))
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
+    ap = cli.parser("python -m verify.bench", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument("--repeats", type=cli.count, default=7, help="of each timing (median)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/bench"),
+        help="folder of benchmarks.md (`make docs-measured`: docs)",
+    )
+    ap.add_argument(
+        "--data",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/bench"),
+        help="folder of benchmarks.json",
+    )
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
     args = ap.parse_args(argv)
-    cfg = config.load(args.config)
+    cfg, _ = cli.load(args.config, args.generated)
+    cli.output_folders(args.out, args.data)
     generated = args.generated.resolve()
-    ffi, lib = build.build(generated)
+    try:
+        ffi, lib = build.build(generated)
+    except (ValueError, build.BuildError) as e:
+        raise cli.fail(str(e)) from None
     print("recording the input sequence ...", file=sys.stderr, flush=True)
     rows_in = recorded(cfg, ffi, lib)
     print("controller step ...", file=sys.stderr, flush=True)
@@ -414,10 +443,17 @@ def main(argv: list[str] | None = None) -> int:
     print("toolchain ...", file=sys.stderr, flush=True)
     rows += toolchain_rows(args.config.resolve())
     text = markdown(rows, instr, ops, args.repeats, cfg)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    (args.out / "benchmarks.md").write_text(text)
+    data = {
+        "machine": machine(),
+        "repeats": args.repeats,
+        "rows": [asdict(r) for r in rows],
+        "callgrind_instructions_per_step": instr,
+        "operations": [list(r) for r in ops],
+    }
+    (args.data / "benchmarks.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
     print(text)
-    print(f"wrote {args.out}", file=sys.stderr)
+    print(f"wrote {args.out / 'benchmarks.md'}, {args.data / 'benchmarks.json'}", file=sys.stderr)
     return 0
 
 

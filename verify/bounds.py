@@ -76,7 +76,6 @@ function the report calls (:func:`format_table` prints its result).
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -86,10 +85,11 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
-from codegen import config as config_mod
-from codegen.backstepping import KERNEL_PARAM_NAMES, Law, derive, kernel_params
+from codegen import scenario
+from codegen.backstepping import Law, derive
 from codegen.config import Config
 from codegen.emit import kernel_function
+from codegen.parameters import KERNEL_PARAM_NAMES, kernel_params
 
 # ---------------------------------------------------------------------------------------------
 # Outward-rounded interval arithmetic on numpy arrays: an interval array is a pair (lo, hi) of
@@ -1997,15 +1997,17 @@ def format_table(proof: Proof) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m verify.bounds --config configs/paper.toml [--rho 0.95] [--seconds 30]``."""
-    ap = argparse.ArgumentParser(prog="python -m verify.bounds", description=__doc__.split("\n")[0])
-    ap.add_argument("--config", default="configs/paper.toml")
+    from verify import cli
+
+    ap = cli.parser("python -m verify.bounds", __doc__.split("\n")[0])
+    ap.add_argument("--config", default="configs/paper.toml", help="scenario")
     ap.add_argument("--rho", type=float, default=0.95, help="fraction of each kb_i (0 < rho <= 1)")
     ap.add_argument("--seconds", type=float, default=30.0, help="total time budget [s]")
     ap.add_argument("--max-boxes", type=int, default=200_000, help="box budget per search")
     ap.add_argument("--rtol", type=float, default=1e-3, help="relative gap to stop at")
     args = ap.parse_args(argv)
     try:
-        cfg = config_mod.load(args.config)
+        cfg = scenario.load(args.config)
         proof = prove(cfg, args.rho, args.seconds, args.max_boxes, args.rtol)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -1,9 +1,10 @@
 """Build generated/ (plus the C simulator) into a cffi extension outside the source tree.
 
-The extension is cached by a hash of everything that goes into it (sources, declarations,
-flags, cffi and Python versions); its module name carries the hash, so two different builds
-can be loaded into one process. A failed compile raises :class:`BuildError` with the
-compiler's stderr.
+What to build comes from generated/manifest.json (its files, and the binding header that
+names the builds by role for verify's C). The extension is cached by a hash of everything
+that goes into it (sources, declarations, flags, cffi and Python versions); its module name
+carries the hash, so two different builds can be loaded into one process. A failed compile
+raises :class:`BuildError` with the compiler's stderr.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ from pathlib import Path
 
 import cffi
 
+from codegen import manifest as manifest_mod
+from codegen.manifest import Manifest
+from verify import binding
+
 CSRC = Path(__file__).with_name("csrc")
-HEADERS = ("ehs_ctrl.h", "ehs_ctrl_f32.h", "ehs_ctrl_quad.h", "ehs_plant.h", "ehs_lyapunov.h")
-SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c", "ehs_lyapunov.c")
 OWN = ("ehs_sim", "ehs_lyap_batch", "ehs_bench")  # verify/csrc: simulator, certificate, timing loop
 CFLAGS = ("-std=c99", "-O2")
 # EHS_SANITIZE=address,undefined builds the extension under those sanitizers (tests/
@@ -60,11 +63,11 @@ def _run(cmd: list[str], what: str) -> None:
         raise BuildError(f"{what} failed ({' '.join(cmd)}):\n{proc.stderr}")
 
 
-def declarations(generated: Path) -> str:
+def declarations(generated: Path, m: Manifest, include: Path) -> str:
     """cffi cdef text: the public headers run through the preprocessor (no #-lines left)."""
-    umbrella = "".join(f'#include "{n}"\n' for n in (*HEADERS, *(f"{o}.h" for o in OWN)))
+    umbrella = "".join(f'#include "{n}"\n' for n in (*m.headers, *(f"{o}.h" for o in OWN)))
     proc = subprocess.run(
-        [compiler(), "-E", "-P", "-I", str(generated), "-I", str(CSRC), "-"],
+        [compiler(), "-E", "-P", "-I", str(generated), "-I", str(include), "-I", str(CSRC), "-"],
         input=umbrella,
         capture_output=True,
         text=True,
@@ -74,9 +77,10 @@ def declarations(generated: Path) -> str:
     return proc.stdout
 
 
-def _fingerprint(generated: Path, cdef: str) -> str:
+def _fingerprint(generated: Path, m: Manifest, include: Path, cdef: str) -> str:
     h = hashlib.sha256()
-    for path in sorted([*(generated / n for n in (*HEADERS, *SOURCES)), *CSRC.glob("*.[ch]")]):
+    files = [*(generated / n for n in (*m.headers, *m.sources)), *CSRC.glob("*.[ch]")]
+    for path in sorted([*files, include / binding.NAME]):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     h.update(cdef.encode())
     version = subprocess.run([compiler(), "--version"], capture_output=True, text=True).stdout
@@ -100,17 +104,23 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
         pytest temporary folder.
     """
     generated = Path(generated).resolve()
-    missing = [n for n in (*HEADERS, *SOURCES) if not (generated / n).is_file()]
+    try:
+        m = manifest_mod.load(generated)
+    except manifest_mod.StaleError as e:
+        raise BuildError(str(e)) from None
+    missing = [n for n in (*m.headers, *m.sources) if not (generated / n).is_file()]
     if missing:
         raise BuildError(f"{generated}: missing {', '.join(missing)}; run `make generate`")
-    cdef = declarations(generated)
-    tag = _fingerprint(generated, cdef)
+    cache = Path(cache or default_cache())
+    include = binding.write(m, cache)
+    cdef = declarations(generated, m, include)
+    tag = _fingerprint(generated, m, include, cdef)
     name = f"_ehs_{tag}"
-    out = Path(cache or default_cache()) / name
+    out = cache / name
     so = next(out.glob(f"{name}*.so"), None) if out.is_dir() else None
     if so is None:
         out.mkdir(parents=True, exist_ok=True)
-        sources = [*(generated / n for n in SOURCES), *(CSRC / f"{o}.c" for o in OWN)]
+        sources = [*(generated / n for n in m.sources), *(CSRC / f"{o}.c" for o in OWN)]
         for src in sources:  # compile once on our own to report the compiler's own words
             _run(
                 [
@@ -120,6 +130,8 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
                     "-Wall",
                     "-I",
                     str(generated),
+                    "-I",
+                    str(include),
                     "-I",
                     str(CSRC),
                     "-c",
@@ -133,9 +145,9 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
         ffi.cdef(cdef)
         ffi.set_source(
             name,
-            "".join(f'#include "{n}"\n' for n in (*HEADERS, *(f"{o}.h" for o in OWN))),
+            "".join(f'#include "{n}"\n' for n in (*m.headers, *(f"{o}.h" for o in OWN))),
             sources=[str(s) for s in sources],
-            include_dirs=[str(generated), str(CSRC)],
+            include_dirs=[str(generated), str(include), str(CSRC)],
             extra_compile_args=[*CFLAGS, *sanitize_flags()],
             extra_link_args=list(sanitize_flags()),
             libraries=["m"],
@@ -152,7 +164,19 @@ def build(generated: str | Path = "generated", cache: str | Path | None = None):
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         sys.modules[name] = module
+    _MANIFESTS[id(module.lib)] = (module.lib, m)
     return module.ffi, module.lib
+
+
+_MANIFESTS: dict[int, tuple[object, Manifest]] = {}
+
+
+def manifest_of(lib) -> Manifest:
+    """The manifest of the generated/ a loaded extension was built from."""
+    try:
+        return _MANIFESTS[id(lib)][1]
+    except KeyError:
+        raise ValueError("not an extension loaded by verify.build.build") from None
 
 
 @functools.cache

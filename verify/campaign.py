@@ -13,16 +13,16 @@ fault status), the smallest margin, tracking error, and the statuses seen.
 
 Runs are spread over a ``concurrent.futures`` executor: processes on this machine by default;
 ``--scheduler ADDRESS`` sends them to a Dask cluster through
-``distributed.Client(ADDRESS).get_executor()`` -- the same code. Writes ``docs/campaign.md``,
-its figures, and every run's numbers to ``build/campaign/runs.json``.
+``distributed.Client(ADDRESS).get_executor()`` -- the same code. Writes ``campaign.md`` and
+its figures into ``--out`` (``make campaign``: build/campaign; ``make docs-measured``: docs),
+the same for the same runs, seed and duration on any machine and any number of workers; every
+run's numbers (``runs.json``) and the wall time and workers (``campaign.json``) into ``--data``.
 """
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import dataclasses
-import io
 import json
 import math
 import os
@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import config
+from codegen import config, scenario
 from codegen.plant import param_values
 from verify import build as host_build
-from verify import constraints, simulate
+from verify import cli, constraints, simulate
 from verify.reference import controller as reference_controller
 from verify.reference import reference_signal
 
@@ -120,7 +120,7 @@ _CONFIGS: dict[str, config.Config] = {}
 
 def _config(path: str) -> config.Config:
     if path not in _CONFIGS:
-        _CONFIGS[path] = config.load(path)
+        _CONFIGS[path] = scenario.load(path)
     return _CONFIGS[path]
 
 
@@ -334,67 +334,23 @@ def summary(results: list[RunResult]) -> list[dict]:
 
 
 def _figures(results: list[RunResult], worst: RunResult, tr, cfg) -> dict[str, bytes]:
-    import matplotlib
+    from verify import figures  # matplotlib only where the figures are drawn
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = {}
-    fig, ax = plt.subplots(figsize=(8, 4), dpi=110)
-    for i, kind in enumerate(KINDS):
-        m = [r.margin for r in results if r.kind == kind]
-        if m:
-            ax.plot(np.full(len(m), i) + np.linspace(-0.3, 0.3, len(m)), m, ".", ms=3)
-    ax.axhline(0, color="k", lw=0.8)
-    ax.set_xticks(range(len(KINDS)), [k.replace(" ", "\n") for k in KINDS], fontsize=7)
-    ax.set_ylabel("constraint margin 1 - max ratio")
-    ax.set_title("Every run: margin to the nearest bound (below 0: a bound broke)")
-    fig.tight_layout()
-    out["campaign_margins.png"] = _png(fig)
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5), dpi=110, sharex=True)
-    # a fault happens in the first milliseconds: show those, not the whole run
-    end = tr.t[-1] if worst.first_fault is None else max(0.02, 5 * worst.first_fault)
-    keep = tr.t <= end
-    for i in range(3):
-        axes[0].plot(tr.t[keep], np.abs(tr.x[keep, i]) / cfg.kc[i], lw=0.8,
-                     label=f"|x{i + 1}|/kc{i + 1}")  # fmt: skip
-        axes[1].plot(tr.t[keep], np.abs(tr.z[keep, i]) / cfg.controller.kb[i], lw=0.8,
-                     label=f"|z{i + 1}|/kb{i + 1}")  # fmt: skip
-    for ax in axes:
-        ax.axhline(1, color="k", lw=0.8)
-        ax.legend(fontsize=7, loc="upper right")
-    axes[1].set_xlabel("t [s]")
-    fault = (
-        ""
-        if worst.first_fault is None
-        else (f", {worst.first_status} at {worst.first_fault * 1e3:.2g} ms")
-    )
-    axes[0].set_title(f"Worst run: #{worst.index} ({worst.kind}), margin {worst.margin:.3f}{fault}")
-    fig.tight_layout()
-    out["campaign_worst.png"] = _png(fig)
-    return out
+    return figures.campaign_figures(results, worst, tr, cfg, KINDS)
 
 
-def _png(fig) -> bytes:
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
-
-
-def markdown(results, rows, wall: float, workers: str, duration: float, seed: int) -> str:
+def markdown(results, rows, duration: float, seed: int) -> str:
     total = sum(r.held for r in results) / len(results)
     lines = [
         "# Monte Carlo robustness campaign",
         "",
-        f"Written by `make campaign` (`python -m verify.campaign --runs {len(results)} "
-        f"--seed {seed}`): {len(results)} runs of {duration:g} s, the generated C controller "
-        f"(nominal parameters) in the C closed loop, on {workers}; wall time {wall:.0f} s "
-        f"({platform.machine()}, {os.cpu_count()} cores). Each run draws one kind of "
-        "uncertainty (see `verify/campaign.py`, `Spread`); *combined* draws all at once.",
+        f"Written by `python -m verify.campaign --runs {len(results)} --seed {seed}` (`make "
+        "campaign` into build/campaign/, `make docs-measured` into docs/): "
+        f"{len(results)} runs of {duration:g} s, "
+        "the generated C controller (nominal parameters) in the C closed loop. Each run draws "
+        "one kind of uncertainty (see `verify/campaign.py`, `Spread`) from its own seed; "
+        "*combined* draws all at once. The same on any machine and any number of workers; the "
+        "wall time is in `campaign.json` (`build/campaign/`).",
         "",
         f"**{total:.1%} of all runs kept every constraint** (|x_i| < kc_i over every RK4 step, "
         "|z_i| < kb_i, no fault status).",
@@ -426,33 +382,68 @@ def markdown(results, rows, wall: float, workers: str, duration: float, seed: in
         ff = "-" if r.first_fault is None else f"{r.first_status} at {r.first_fault:.4g}"
         lines.append(f"| {r.index} | {r.kind} | {r.margin:.3f} | {ff} | {drawn} | "
                      f"`{r.command()}` |")  # fmt: skip
+    from verify import figures
+
+    caption = figures.campaign_captions(
+        results, min(results, key=_badness), _config(results[0].config), duration
+    )
     lines += [
         "",
         "![margins](figures/campaign_margins.png)",
         "",
+        caption["campaign_margins.png"],
+        "",
         "![worst run](figures/campaign_worst.png)",
+        "",
+        caption["campaign_worst.png"],
         "",
     ]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify.campaign", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--runs", type=int, default=1000)
-    ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--duration", type=float, default=None, help="s per run (default: config)")
-    ap.add_argument("--workers", type=int, default=os.cpu_count(), help="local processes")
-    ap.add_argument("--scheduler", default=None, help="Dask scheduler address (distributed)")
-    ap.add_argument("--only", type=int, nargs="*", default=None, help="rerun these runs alone")
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--out", type=Path, default=Path("docs/campaign.md"))
-    ap.add_argument("--data", type=Path, default=Path("build/campaign/runs.json"))
+    ap = cli.parser("python -m verify.campaign", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument("--runs", type=cli.count, default=1000, help="Monte Carlo runs")
+    ap.add_argument("--seed", type=int, default=2026, help="run i draws from (seed, i)")
+    ap.add_argument(
+        "--duration", type=cli.positive, default=None, help="s per run; None: the config's"
+    )
+    ap.add_argument("--workers", type=cli.count, default=os.cpu_count(), help="local processes")
+    ap.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address (distributed); None: local"
+    )
+    ap.add_argument(
+        "--only",
+        type=int,
+        nargs="*",
+        default=None,
+        help="rerun these runs alone and print them (JSON); writes nothing",
+    )
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/campaign"),
+        help="folder of campaign.md and figures/ (`make docs-measured`: docs)",
+    )
+    ap.add_argument(
+        "--data",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/campaign"),
+        help="folder of runs.json (every run) and campaign.json (wall time, workers)",
+    )
     args = ap.parse_args(argv)
-    if args.runs < 1:
-        ap.error(f"--runs = {args.runs}: must be >= 1")
-    cfg = config.load(args.config)
+    cfg, _ = cli.load(args.config, args.generated)
     duration = cfg.simulation.duration if args.duration is None else args.duration
+    if duration < cfg.controller.Ts:
+        raise cli.fail(
+            f"--duration {duration:g}: shorter than one sample, Ts = {cfg.controller.Ts:g}"
+        )
     generated = args.generated.resolve()
     cache = host_build.default_cache()
     host_build.build(generated, cache)  # once, before the workers load it
@@ -463,6 +454,7 @@ def main(argv: list[str] | None = None) -> int:
                 ap.error(f"--only {i}: run indices are 0..{len(work) - 1} for --runs {args.runs}")
             print(json.dumps(dataclasses.asdict(run_one(work[i])), indent=1))
         return 0
+    cli.output_folders(args.out, args.data)
     t0 = time.perf_counter()
     if args.scheduler:
         from distributed import Client
@@ -478,14 +470,27 @@ def main(argv: list[str] | None = None) -> int:
     rows = summary(results)
     worst = min(results, key=_badness)
     figs = _figures(results, worst, trajectory(work[worst.index]), cfg)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    (args.out.parent / "figures").mkdir(exist_ok=True)
+    (args.out / "figures").mkdir(exist_ok=True)
     for name, data in figs.items():
-        (args.out.parent / "figures" / name).write_bytes(data)
-    args.out.write_text(markdown(results, rows, wall, workers, duration, args.seed))
-    args.data.parent.mkdir(parents=True, exist_ok=True)
-    args.data.write_text(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
-    print(f"wrote {args.out}, {args.data}; {wall:.0f} s", file=sys.stderr)
+        (args.out / "figures" / name).write_bytes(data)
+    (args.out / "campaign.md").write_text(markdown(results, rows, duration, args.seed))
+    runs = args.data / "runs.json"
+    runs.write_text(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
+    meta = {
+        "runs": len(results),
+        "seed": args.seed,
+        "duration_s": duration,
+        "workers": workers,
+        "wall_time_s": wall,
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+    }
+    (args.data / "campaign.json").write_text(json.dumps(meta, indent=1) + "\n")
+    print(
+        f"wrote {args.out / 'campaign.md'}, {args.out / 'figures'}/, {runs},"
+        f" {args.data / 'campaign.json'}; {wall:.0f} s on {workers}",
+        file=sys.stderr,
+    )
     return 0
 
 

@@ -55,7 +55,6 @@ config's true plant and its disturbance model.
 
 from __future__ import annotations
 
-import argparse
 import copy
 import dataclasses
 import math
@@ -1123,14 +1122,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     Without ``--no-run`` it builds generated/ (cached), runs the continuous closed loop and adds
     the least-squares W* over the visited states for comparison.
     """
-    from codegen import config as config_mod
 
-    ap = argparse.ArgumentParser(prog="python -m verify.constants", description=main.__doc__)
-    ap.add_argument("--config", default="configs/paper.toml")
-    ap.add_argument("--generated", default="generated")
+    from verify import cli
+
+    ap = cli.parser("python -m verify.constants", main.__doc__)
+    ap.add_argument("--config", default="configs/paper.toml", help="scenario")
+    ap.add_argument("--generated", default="generated", help="the C of the scenario")
     ap.add_argument("--no-run", action="store_true", help="skip the least-squares comparison")
     args = ap.parse_args(argv)
-    cfg = config_mod.load(args.config)
+
+    if args.no_run:
+        cfg = cli.load_config(args.config)
+    else:
+        cfg, _ = cli.load(args.config, args.generated)
     ls = None
     if not args.no_run:
         from verify import build, lyapunov, simulate

@@ -15,6 +15,10 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+from codegen import manifest
+from codegen.manifest import BuildEntry
+from verify import binding
+
 FIRMWARE_SRC = Path(__file__).with_name("csrc") / "firmware"
 SIM_SRC = Path(__file__).with_name("csrc")  # ehs_sim_impl.h: the closed loop the host runs too
 
@@ -83,11 +87,15 @@ CORES = {
     ),
 }
 
-# build name -> (generated source stem, its prefix, define selecting it in ctrl_build.h)
-BUILDS = {
-    "double": ("ehs_ctrl", "ehs_ctrl_", ()),
-    "float": ("ehs_ctrl_f32", "ehs_ctrl_f32_", ("-DEHS_FW_F32",)),
-}
+# The firmware images' builds: name -> (its role in generated/manifest.json, the define that
+# selects it in ctrl_build.h).
+BUILDS = {"double": ("log", ()), "float": ("f32", ("-DEHS_FW_F32",))}
+
+
+def firmware_build(generated: Path, name: str) -> tuple[BuildEntry, tuple[str, ...]]:
+    """The manifest's entry of firmware build ``name`` and the defines that select it."""
+    role, defines = BUILDS[name]
+    return manifest.load(generated).build(role), defines
 
 
 def tool(name: str, package: str) -> str:
@@ -128,8 +136,8 @@ class Toolchain:
         obj = out_dir / f"{src.stem}.o"
         cmd = [
             self.gcc, *core.cflags, *STRICT, "-fstack-usage", "-fcallgraph-info=su", *defines,
-            "-I", str(generated), "-I", str(FIRMWARE_SRC), "-I", str(SIM_SRC),
-            "-c", str(src), "-o", str(obj),
+            "-I", str(generated), "-I", str(binding.include_dir(generated)),
+            "-I", str(FIRMWARE_SRC), "-I", str(SIM_SRC), "-c", str(src), "-o", str(obj),
         ]  # fmt: skip
         self._run(cmd, f"arm-none-eabi-gcc ({core.name}) {src.name}")
         return obj

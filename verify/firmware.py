@@ -7,13 +7,19 @@ a recorded closed-loop input sequence and compares what it puts out with the hos
 build, measures the stack (static bound from GCC's call graph, high-water mark on the target)
 and the instructions per step (QEMU's trace on the target, callgrind on the host). A
 closed-loop image (plant and controller on the M4F) runs the scenario's first few hundred
-milliseconds. The static analysis of ``verify.static_analysis`` joins the report, which goes
-to ``docs/firmware.md``. Exit 1 if any check fails; 2 if a tool is missing.
+milliseconds. The static analysis of ``verify.static_analysis`` joins the report,
+``firmware.md`` in ``--out`` (``make firmware``: build/firmware, ``make docs``: docs): every
+figure in it is the same on every host with the same toolchain. What depends on the host (the
+host's callgrind counts, the wall time) goes to ``firmware.json`` in ``--data``.
+
+The sample-time requirement the rates are judged against is read from ``make verify``'s
+``verification.json`` (``--report``) when that report is of this config and this generated/,
+and computed with :func:`verify.sampling.requirement` otherwise; the output says which.
+Exit 1 if any check fails; 2 if a tool is missing or the input is bad.
 """
 
 from __future__ import annotations
 
-import argparse
 import collections
 import concurrent.futures as cf
 import dataclasses
@@ -26,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import config
+from codegen import config, manifest
 from codegen.plant import param_values
 from verify import build as host_build
-from verify import constraints, cross, native, qemu, sampling, simulate, static_analysis
+from verify import cli, constraints, cross, native, qemu, sampling, simulate, static_analysis
 from verify.tolerances import F32_VS_DOUBLE, TARGET_DOUBLE_VS_HOST, normwise_error
 
 CLOCK_HZ = 168e6  # the STM32F4-class Cortex-M4F the report sizes the rate for
@@ -77,20 +83,6 @@ def _progress(msg: str, t0: float) -> None:
     print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
 
-def replay_bytes(rows: np.ndarray, dtype) -> bytes:
-    rows = np.ascontiguousarray(rows, dtype=dtype)
-    return np.uint32(len(rows)).tobytes() + rows.tobytes()
-
-
-def parse_replay(data: bytes, n: int, dtype, n1: int, n2: int):
-    """(rows (n, 5): u, z1..z3, status; W1; W2; stack bytes) from a replay.out."""
-    size = np.dtype(dtype).itemsize
-    rows = np.frombuffer(data, dtype, 5 * n).reshape(n, 5).astype(float)
-    w = np.frombuffer(data, dtype, n1 + n2, offset=5 * n * size).astype(float)
-    stack = int(np.frombuffer(data, np.uint32, 1, offset=(5 * n + n1 + n2) * size)[0])
-    return rows, w[:n1], w[n1:], stack
-
-
 def _library(tc: cross.Toolchain, image: Path, ours: list[Path]) -> dict[str, int]:
     """What the libraries brought into the image: routines and data none of our objects
     defines, as {names: bytes}; aliases of one address (``__aeabi_dadd`` = ``__adddf3``) are
@@ -113,10 +105,12 @@ def _objects(tc, core, generated, work) -> dict[str, Path]:
         n: tc.compile(core, cross.FIRMWARE_SRC / f"{n}.c", d, generated)
         for n in ("startup", "semihost")
     }
-    objs["ehs_plant"] = tc.compile(core, generated / "ehs_plant.c", d, generated)
-    for build, (stem, _, defines) in cross.BUILDS.items():
+    m = manifest.load(generated)
+    objs["ehs_plant"] = tc.compile(core, generated / m.plant["source"], d, generated)
+    for build in cross.BUILDS:
+        entry, defines = cross.firmware_build(generated, build)
         bd = d / build
-        objs[f"ctrl/{build}"] = tc.compile(core, generated / f"{stem}.c", bd, generated)
+        objs[f"ctrl/{build}"] = tc.compile(core, generated / entry.source, bd, generated)
         objs[f"replay/{build}"] = tc.compile(
             core, cross.FIRMWARE_SRC / "replay.c", bd, generated, defines
         )
@@ -130,7 +124,8 @@ def _step_cost(core, elf, symbols, rows, dtype, count_steps, work: Path) -> qemu
     counts = []
     for n in count_steps:
         trace = work / f"trace-{n}.log"
-        qemu.run(core, elf, {"replay.in": replay_bytes(rows[:n], dtype)}, ("replay.out",), trace)
+        replay_in = native.replay_bytes(rows[:n], dtype)
+        qemu.run(core, elf, {"replay.in": replay_in}, ("replay.out",), trace)
         counts.append(qemu.executed(trace, symbols))
         trace.unlink()
     steps = count_steps[1] - count_steps[0]
@@ -169,7 +164,8 @@ def measure_builds(
         _progress(f"{core.name}: compiling and linking", t0)
         objs = _objects(tc, core, generated, work)
         libm = tc.libm_symbols(core)
-        for build, (_, prefix, _) in cross.BUILDS.items():
+        for build in cross.BUILDS:
+            prefix = cross.firmware_build(generated, build)[0].prefix
             dtype = np.float32 if build == "float" else np.float64
             sent = rows.astype(dtype)
             ours = [
@@ -181,11 +177,12 @@ def measure_builds(
             elf = tc.link(core, ours, work / core.name / build / "replay.elf")
             symbols = tc.symbols(elf)
             _progress(f"{core.name} {build}: replaying {len(rows)} samples on {core.machine}", t0)
-            out = qemu.run(core, elf, {"replay.in": replay_bytes(sent, dtype)}, ("replay.out",))
-            got, w1, w2, stack = parse_replay(out["replay.out"], len(rows), dtype, n1, n2)
+            replay_in = native.replay_bytes(sent, dtype)
+            out = qemu.run(core, elf, {"replay.in": replay_in}, ("replay.out",))
+            got, w1, w2, stack = native.parse_replay(out["replay.out"], len(rows), dtype, n1, n2)
             # the host's double build on exactly the inputs the target received
-            ref_out = native.run_replay(reference, replay_bytes(sent.astype(float), float))
-            ref, rw1, rw2, _ = parse_replay(ref_out, len(rows), np.float64, n1, n2)
+            ref_out = native.run_replay(reference, native.replay_bytes(sent.astype(float), float))
+            ref, rw1, rw2, _ = native.parse_replay(ref_out, len(rows), np.float64, n1, n2)
             res = BuildResult(
                 core=core.name,
                 build=build,
@@ -229,7 +226,6 @@ def measure_loops(
     t0 = time.perf_counter() if t0 is None else t0
     tc = cross.Toolchain.find()
     ffi, lib = host_build.build(generated, work / "cffi")
-    n1, n2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
     core = cross.CORES["cortex-m4f"]
     objs = _objects(tc, core, generated, work)
     # The image runs the config's delay and quantisation; noise would need its samples on the
@@ -243,7 +239,8 @@ def measure_loops(
         + np.array([n, cfg.simulation.substeps], np.uint32).tobytes()
         + np.array([im.delay, *im.resolution], float).tobytes()
     )
-    width = 13 + n1 + n2
+    m = manifest.load(generated)
+    width = m.log_width
     loops = []
     for build in cross.BUILDS:
         _progress(f"{core.name} {build}: closed loop {loop_seconds:g} s on {core.machine}", t0)
@@ -257,7 +254,7 @@ def measure_loops(
         log = np.frombuffer(data, float, n * width).reshape(n, width)
         xmax = np.frombuffer(data, float, 3, offset=n * width * 8)
         faults = int(np.frombuffer(data, np.int32, 1, offset=(n * width + 3) * 8)[0])
-        ttr = simulate.from_log(log, n1, log[-1, 1:4], xmax, faults)
+        ttr = simulate.from_log(log, m, log[-1, m.column("x")], xmax, faults)
         held, margin = constraints.constraints_held(cfg, ttr)
         rx, rz = ttr.ratios(cfg.kc, cfg.controller.kb)
         loops.append(
@@ -267,43 +264,50 @@ def measure_loops(
     return loops
 
 
-def measure_host(cfg: config.Config, generated: Path, work: Path, steps: int = 2000):
-    """Instructions per step of each build on this host, by callgrind, over the first
-    ``steps`` samples of the closed loop."""
-    ffi, lib = host_build.build(generated, work / "cffi")
-    tr = simulate.closed_loop(ffi, lib, cfg, duration=steps * cfg.controller.Ts)
-    rows = np.column_stack([tr.x, tr.yd])
-    per_step = {}
-    for build, (_, prefix, _) in cross.BUILDS.items():
-        dtype = np.float32 if build == "float" else np.float64
-        exe = native.build_replay(generated, work / "host" / f"replay-{build}", build)
-        per_step[build] = native.callgrind_per_step(
-            exe, replay_bytes(rows.astype(dtype), dtype), len(rows), f"{prefix}step"
-        )
-    return per_step
-
-
 def _sizes(d: dict[str, int]) -> str:
     return f"{d['text']} / {d['data']} / {d['bss']}"
 
 
-def required_ts(cfg: config.Config, generated: Path, work: Path, t0: float) -> tuple[float, str]:
-    """(largest Ts of the sample-time map at the configured delay [s], where it came from):
-    read from ``make verify``'s JSON when that was run on this very config, else mapped here."""
+def _report_ts(cfg: config.Config, generated: Path, report: Path) -> tuple[float | None, str]:
+    """(the requirement from ``make verify``'s JSON at ``report``, or None; why not)."""
     d = cfg.implementation.delay
     try:
-        data = json.loads(REPORT_JSON.read_text())
-        if data["config_sha256"] == cfg.digest() and data["ts_map"] is not None:
-            return float(data["ts_map"]["largest_ts"][f"{d:g}"]), f"`make verify`, {REPORT_JSON}"
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    _progress("sample-time map (no make verify report for this config): "
-              f"{len(sampling.REPORT_PLANTS)} plants x {sampling.TS_POINTS} Ts", t0)  # fmt: skip
+        data = json.loads(report.read_text())
+    except OSError:
+        return None, f"no {report}"
+    except ValueError:
+        return None, f"{report} is not JSON"
+    try:
+        if data["config_sha256"] != cfg.digest():
+            return None, f"{report} is of another config"
+        if data.get("generated_files") != manifest.load(generated).files:
+            return None, f"{report} is of other generated files (or an older `make verify`)"
+        if data.get("quick", True) or data["ts_map"] is None:
+            return None, f"{report} is a --quick run or has no sample-time map"
+        if data["ts_map"]["plants"] != list(sampling.REPORT_PLANTS):
+            return None, f"{report} maps other plants"
+        return float(data["ts_map"]["largest_ts"][f"{d:g}"]), ""
+    except (KeyError, TypeError, ValueError):
+        return None, f"{report} has no usable sample-time map"
+
+
+def required_ts(
+    cfg: config.Config, generated: Path, work: Path, t0: float, report: Path = REPORT_JSON
+) -> tuple[float, str]:
+    """(the sample-time requirement at the configured delay [s], where it came from): read
+    from ``make verify``'s JSON ``report`` when that run verified this config and these
+    generated files in full, else computed here by :func:`verify.sampling.requirement`."""
+    ts, why = _report_ts(cfg, generated, report)
+    if ts is not None:
+        _progress(f"sample-time requirement: read from {report} (`make verify`)", t0)
+        return ts, f"`make verify`, {report}"
+    plan = f"{len(sampling.REPORT_PLANTS)} plants x {sampling.TS_POINTS} Ts"
+    _progress(f"sample-time requirement: {why}; mapping it here: {plan}", t0)
     cache = work / "cffi"
     host_build.build(generated, cache)
     with cf.ProcessPoolExecutor() as ex:
-        m = sampling.run_map(cfg, generated, cache, ex, sampling.REPORT_PLANTS, delays=(d,))
-    return m.largest_ts(d), "mapped by this command: no `make verify` report for this config"
+        ts = sampling.requirement(cfg, generated, cache, ex, progress=sampling.progress)
+    return ts, "`verify.sampling.requirement`, run by this command: no full `make verify` report"
 
 
 def meets(core: str, cycles: float, rate: float) -> str:
@@ -314,9 +318,7 @@ def meets(core: str, cycles: float, rate: float) -> str:
     )
 
 
-def markdown(
-    cfg, tc, results, loops, callgrind, ts_max, ts_source, analysis, replay_seconds
-) -> str:
+def markdown(cfg, tc, results, loops, ts_max, ts_source, analysis, replay_seconds) -> str:
     m4f = next(r for r in results if r.core == "cortex-m4f" and r.build == "float")
     required = 1.0 / ts_max
     delay = cfg.implementation.delay
@@ -325,14 +327,15 @@ def markdown(
     lines = [
         "# The generated controller on Cortex-M",
         "",
-        "Written by `make firmware` (`python -m verify.firmware`); every figure below is measured "
-        "by that command. Do not edit.",
+        "Written by `python -m verify.firmware` (`make firmware` into build/firmware/, `make "
+        "docs` into docs/); every figure below is measured by that command and is the same on "
+        "every host with the same toolchain (the host's own figures and the run time are in "
+        "`firmware.json`, build/firmware/). Do not edit.",
         "",
         f"- Cross compiler: {tc.version()}; newlib-nano libc and libm; flags "
         f"`{' '.join(cross.STRICT)}` plus the core's.",
-        f"- Emulator: QEMU `mps2-an386` (Cortex-M4 with FPU) and `mps2-an385` (Cortex-M3), "
-        "semihosting for I/O; host: "
-        f"{platform.machine()}, Python {platform.python_version()}.",
+        "- Emulator: QEMU `mps2-an386` (Cortex-M4 with FPU) and `mps2-an385` (Cortex-M3), "
+        "semihosting for I/O.",
         f"- Replayed sequence: the host closed loop's first {replay_seconds:g} s "
         f"({int(round(replay_seconds / cfg.controller.Ts))} samples of x, y_d) through "
         "`ehs_ctrl[_f32]_step` with the compiled defaults; compared with the host's double "
@@ -442,14 +445,6 @@ def markdown(
         )
     lines += [
         "",
-        "## Instructions per step on the host",
-        "",
-        f"valgrind callgrind, inclusive cost of `_step` over 2000 replayed steps "
-        f"({platform.machine()}, the host compiler at `-O2`): "
-        + ", ".join(f"{b} {v:.0f}" for b, v in callgrind.items())
-        + ". x86-64 instructions, for comparison between builds and over time; not a target "
-        "figure.",
-        "",
         "## Instruction mix on the M4F (float build, per step)",
         "",
         "| instruction | per step |",
@@ -472,38 +467,92 @@ def all_checks(results, loops, analysis) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify.firmware", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--out", type=Path, default=Path("docs/firmware.md"))
-    ap.add_argument("--work", type=Path, default=Path("build/firmware"))
-    ap.add_argument("--replay-seconds", type=float, default=2.0)
-    ap.add_argument("--loop-seconds", type=float, default=0.3)
+    ap = cli.parser("python -m verify.firmware", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/firmware"),
+        help="folder of firmware.md (`make docs`: docs)",
+    )
+    ap.add_argument(
+        "--data",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/firmware"),
+        help="folder of firmware.json (the host's callgrind counts, the run time)",
+    )
+    ap.add_argument(
+        "--work",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/firmware"),
+        help="build folder: objects, images, traces",
+    )
+    ap.add_argument(
+        "--report",
+        type=Path,
+        metavar="FILE",
+        default=REPORT_JSON,
+        help="`make verify`'s JSON to take the sample-time requirement from",
+    )
+    ap.add_argument(
+        "--replay-seconds",
+        type=cli.positive,
+        default=2.0,
+        help="of the host closed loop replayed on the target [s]",
+    )
+    ap.add_argument(
+        "--loop-seconds", type=cli.positive, default=0.3, help="closed loop on the target [s]"
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    cfg = config.load(args.config)
+    cfg, _ = cli.load(args.config, args.generated)
+    cli.output_folders(args.out, args.data, args.work)
     generated, work = args.generated.resolve(), args.work.resolve()
     try:
         tc = cross.Toolchain.find()
         results = measure_builds(cfg, generated, work, args.replay_seconds, t0=t0)
         loops = measure_loops(cfg, generated, work, args.loop_seconds, t0=t0)
         _progress("host: callgrind instructions per step", t0)
-        callgrind = measure_host(cfg, generated, work)
+        callgrind = native.measure_host(cfg, generated, work)
         _progress("static analysis", t0)
         analysis = static_analysis.run(generated)
     except cross.ToolMissing as e:
-        print(f"make firmware: {e}", file=sys.stderr)
-        return 2
-    ts_max, ts_source = required_ts(cfg, generated, work, t0)
-    text = markdown(
-        cfg, tc, results, loops, callgrind, ts_max, ts_source, analysis, args.replay_seconds
-    )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp")
+        raise cli.fail(f"make firmware: {e}") from None
+    ts_max, ts_source = required_ts(cfg, generated, work, t0, args.report)
+    text = markdown(cfg, tc, results, loops, ts_max, ts_source, analysis, args.replay_seconds)
+    out = args.out / "firmware.md"
+    tmp = out.with_suffix(".tmp")
     tmp.write_text(text)
-    tmp.replace(args.out)
+    tmp.replace(out)
+    host = {
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "python": platform.python_version(),
+        "callgrind_instructions_per_step": callgrind,
+        "note": "valgrind callgrind, inclusive cost of _step over 2000 replayed steps, the host"
+        " compiler at -O2: for comparison between builds and over time, not a target figure",
+    }
+    data = {
+        "config": cfg.name,
+        "config_sha256": cfg.digest(),
+        "required_ts": ts_max,
+        "required_ts_source": ts_source,
+        "host": host,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    (args.data / "firmware.json").write_text(json.dumps(data, indent=1) + "\n")
+    print(
+        "host callgrind instructions per step: "
+        + ", ".join(f"{b} {v:.0f}" for b, v in callgrind.items())
+    )
     failed = all_checks(results, loops, analysis)
-    _progress(f"wrote {args.out}", t0)
+    _progress(f"wrote {out}, {args.data / 'firmware.json'}", t0)
     for f in failed:
         print(f"FAILED: {f}", file=sys.stderr)
     return 1 if failed else 0

@@ -11,7 +11,6 @@ clang's source-based coverage (llvm-profdata, llvm-cov).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -23,7 +22,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from verify.cross import BUILDS, FIRMWARE_SRC, tool
+from codegen import manifest
+from verify import binding, cli
+from verify.cross import BUILDS, FIRMWARE_SRC, firmware_build, tool
 
 FUZZ_SRC = Path(__file__).with_name("csrc") / "fuzz" / "fuzz_ctrl.c"
 CORPUS = Path(__file__).with_name("data") / "fuzz"
@@ -35,7 +36,7 @@ class FuzzFailure(RuntimeError):
 
 def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -> Path:
     """Compile the fuzz target for one build: sanitized, or instrumented for coverage."""
-    stem, _, defines = BUILDS[build_name]
+    entry, defines = firmware_build(generated, build_name)
     clang = tool("clang", "clang and libclang-rt-14-dev")
     flags = (
         ["-O0", "-fsanitize=fuzzer", "-fprofile-instr-generate", "-fcoverage-mapping"]
@@ -45,8 +46,9 @@ def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [
         clang, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", *flags, *defines,
-        "-I", str(generated), "-I", str(FIRMWARE_SRC), str(FUZZ_SRC),
-        str(generated / f"{stem}.c"), str(generated / "ehs_plant.c"), "-lm", "-o", str(out),
+        "-I", str(generated), "-I", str(binding.include_dir(generated)),
+        "-I", str(FIRMWARE_SRC), str(FUZZ_SRC), str(generated / entry.source),
+        str(generated / manifest.load(generated).plant["source"]), "-lm", "-o", str(out),
     ]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -120,7 +122,7 @@ def replay(exe: Path, corpus: Path) -> subprocess.CompletedProcess:
 
 def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict[str, float]:
     """Line, branch and function coverage [%] of the build's generated source by ``corpus``."""
-    stem, _, _ = BUILDS[build_name]
+    source = firmware_build(generated, build_name)[0].source
     exe = build(generated, work / f"fuzz-cov-{build_name}", build_name, coverage=True)
     raw, data = work / f"{build_name}.profraw", work / f"{build_name}.profdata"
     proc = subprocess.run(
@@ -136,11 +138,11 @@ def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict
     subprocess.run([profdata, "merge", "-sparse", str(raw), "-o", str(data)], check=True)
     out = subprocess.run(
         [tool("llvm-cov", "llvm"), "export", "-summary-only", str(exe),
-         f"-instr-profile={data}", str(generated / f"{stem}.c")],
+         f"-instr-profile={data}", str(generated / source)],
         capture_output=True, text=True, check=True,
     ).stdout  # fmt: skip
     files = json.loads(out)["data"][0]["files"]
-    (summary,) = [f["summary"] for f in files if f["filename"].endswith(f"{stem}.c")]
+    (summary,) = [f["summary"] for f in files if f["filename"].endswith(source)]
     return {k: summary[k]["percent"] for k in ("lines", "branches", "functions")}
 
 
@@ -159,14 +161,28 @@ def update_corpus(exe: Path, build_name: str, found: Path) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify.fuzz", description=__doc__)
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--seconds", type=float, default=60.0, help="per build")
-    ap.add_argument("--work", type=Path, default=Path("build/fuzz"))
-    ap.add_argument("--update-corpus", action="store_true")
+    ap = cli.parser("python -m verify.fuzz", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+    ap.add_argument("--seconds", type=cli.positive, default=60.0, help="of fuzzing per build")
+    ap.add_argument(
+        "--work",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/fuzz"),
+        help="build folder: fuzzer binaries, the run's corpus, coverage",
+    )
+    ap.add_argument(
+        "--update-corpus",
+        action="store_true",
+        help=f"merge what the run found into the committed corpus ({CORPUS})",
+    )
     args = ap.parse_args(argv)
+    cli.load(args.config, args.generated)
+    cli.output_folders(args.work)
     work = args.work.resolve()
-    work.mkdir(parents=True, exist_ok=True)
     status = 0
     for name in BUILDS:
         exe = build(args.generated.resolve(), work / f"fuzz-{name}", name)
@@ -182,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{name}: {r.executions:,} executions, {r.edges} edges / {r.features} features, "
             f"corpus {r.corpus_in} -> {r.corpus_out}; the corpus after the run covers "
             f"{cov['lines']:.1f} % of lines, {cov['branches']:.1f} % of branches, "
-            f"{cov['functions']:.0f} % of functions of {BUILDS[name][0]}.c"
+            f"{cov['functions']:.0f} % of functions of"
+            f" {firmware_build(args.generated, name)[0].source}"
         )
         if args.update_corpus:
             n = update_corpus(exe, name, work / f"corpus-{name}")

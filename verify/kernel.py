@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.backstepping import kernel_params
 from codegen.config import Config
 from codegen.emit import kernel_function
+from codegen.parameters import kernel_params
 from verify import reference
 from verify.points import Points
 from verify.simulate import fill_params

@@ -30,8 +30,9 @@ import casadi as ca
 import numpy as np
 
 from codegen import lyapunov as symbolic
-from codegen.backstepping import DERIVED, Form, derive, kernel_params
+from codegen.backstepping import DERIVED, Form, derive
 from codegen.config import Config
+from codegen.parameters import kernel_params
 from codegen.plant import Model, param_values
 from codegen.rbf import basis1, basis2
 from verify import constants

@@ -9,21 +9,24 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from verify.build import BuildError, compiler
-from verify.cross import FIRMWARE_SRC, SIM_SRC, STRICT, tool
+import numpy as np
+
+from codegen.config import Config
+from verify import binding, simulate
+from verify.build import BuildError, build, compiler
+from verify.cross import BUILDS, FIRMWARE_SRC, SIM_SRC, STRICT, firmware_build, tool
 
 
 def build_replay(generated: Path, out: Path, build: str, extra: tuple[str, ...] = ()) -> Path:
     """Compile the replay image for the host; ``build`` is "double" or "float"."""
-    from verify.cross import BUILDS
-
-    stem, _, defines = BUILDS[build]
+    entry, defines = firmware_build(generated, build)
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [
         compiler(), *STRICT, *defines, *extra, "-g",
-        "-I", str(generated), "-I", str(FIRMWARE_SRC), "-I", str(SIM_SRC),
+        "-I", str(generated), "-I", str(binding.include_dir(generated)),
+        "-I", str(FIRMWARE_SRC), "-I", str(SIM_SRC),
         str(FIRMWARE_SRC / "replay.c"), str(FIRMWARE_SRC / "host_io.c"),
-        str(generated / f"{stem}.c"), "-lm", "-o", str(out),
+        str(generated / entry.source), "-lm", "-o", str(out),
     ]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -58,3 +61,34 @@ def callgrind_per_step(exe: Path, replay_in: bytes, steps: int, function: str) -
             if line.startswith(("summary:", "totals:")):
                 return int(line.split()[1]) / steps
     raise RuntimeError(f"callgrind wrote no totals for {function}")
+
+
+def replay_bytes(rows: np.ndarray, dtype) -> bytes:
+    rows = np.ascontiguousarray(rows, dtype=dtype)
+    return np.uint32(len(rows)).tobytes() + rows.tobytes()
+
+
+def parse_replay(data: bytes, n: int, dtype, n1: int, n2: int):
+    """(rows (n, 5): u, z1..z3, status; W1; W2; stack bytes) from a replay.out."""
+    size = np.dtype(dtype).itemsize
+    rows = np.frombuffer(data, dtype, 5 * n).reshape(n, 5).astype(float)
+    w = np.frombuffer(data, dtype, n1 + n2, offset=5 * n * size).astype(float)
+    stack = int(np.frombuffer(data, np.uint32, 1, offset=(5 * n + n1 + n2) * size)[0])
+    return rows, w[:n1], w[n1:], stack
+
+
+def measure_host(cfg: Config, generated: Path, work: Path, steps: int = 2000):
+    """Instructions per step of each build on this host, by callgrind, over the first
+    ``steps`` samples of the closed loop."""
+    ffi, lib = build(generated, work / "cffi")
+    tr = simulate.closed_loop(ffi, lib, cfg, duration=steps * cfg.controller.Ts)
+    rows = np.column_stack([tr.x, tr.yd])
+    per_step = {}
+    for name in BUILDS:
+        prefix = firmware_build(generated, name)[0].prefix
+        dtype = np.float32 if name == "float" else np.float64
+        exe = build_replay(generated, work / "host" / f"replay-{name}", name)
+        per_step[name] = callgrind_per_step(
+            exe, replay_bytes(rows.astype(dtype), dtype), len(rows), f"{prefix}step"
+        )
+    return per_step

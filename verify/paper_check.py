@@ -40,10 +40,11 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from codegen.backstepping import derive, kernel_params
+from codegen.backstepping import derive
 from codegen.config import Config
+from codegen.parameters import kernel_params
 from codegen.rbf import basis1, basis2
-from verify import units
+from verify import cli, units
 from verify.points import Points
 
 DATA = Path(__file__).with_name("data") / "paper_equations.toml"
@@ -585,7 +586,7 @@ def law_signals(cfg: Config) -> dict[str, tuple[str, ...]]:
     Inputs: x1..x3, yd0..yd3 (y_d and its derivatives), W1, W2 (each network's weights as one
     signal) and the kernel parameters by their names (``KERNEL_PARAM_NAMES``).
     """
-    from codegen.backstepping import KERNEL_PARAM_NAMES
+    from codegen.parameters import KERNEL_PARAM_NAMES
 
     law = derive(cfg)
     outs = {"u": law.u, "dW1": law.dW[0], "dW2": law.dW[1]}
@@ -1234,7 +1235,8 @@ def markdown(
     lines = [
         "# The paper, checked equation by equation",
         "",
-        "Written by `make inspect` (`python -m verify.paper_check`). Printed forms are the data",
+        "Written by `python -m verify.paper_check` (`make paper-check` into build/paper-check/,",
+        "`make docs` into docs/). Printed forms are the data",
         "of `verify/data/paper_equations.toml`; the derived forms are Section 3 re-derived in",
         "SymPy (`verify/paper_check.py`); a residual is printed minus derived over named signals,",
         "zero once the definitions (13), (17), (24) and the approximations (19), (29) are",
@@ -1383,18 +1385,31 @@ def _sim_model(cfg: Config) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
     import tomllib as _toml
 
-    from codegen import config
     from verify import build
 
-    ap = argparse.ArgumentParser(prog="python -m verify.paper_check", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--printed", type=Path, default=Path("configs/paper_as_printed.toml"))
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--cache", type=Path, default=None)
-    ap.add_argument("--out", type=Path, default=Path("docs/paper-check.md"))
+    ap = cli.parser("python -m verify.paper_check", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument(
+        "--printed",
+        type=Path,
+        default=Path("configs/paper_as_printed.toml"),
+        help="the paper's printed scenario, checked against physics",
+    )
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+    ap.add_argument(
+        "--cache", type=Path, default=None, help="cffi build folder; None: the user cache"
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=Path("build/paper-check"),
+        help="folder of paper-check.md (`make docs`: docs)",
+    )
     ap.add_argument(
         "--paper",
         type=Path,
@@ -1404,19 +1419,31 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument(
         "--bounds-seconds",
-        type=float,
+        type=cli.nonnegative,
         default=20.0,
         help="budget of verify.bounds.prove for B1, B2, sup|u| (0: skip the proof)",
     )
     args = ap.parse_args(argv)
-    cfg = config.load(args.config)
-    paper = args.paper.read_text(encoding="utf-8") if args.paper else None
-    ffi, lib = build.build(args.generated, args.cache)
+    cfg, _ = cli.load(args.config, args.generated)
+    try:
+        paper = args.paper.read_text(encoding="utf-8") if args.paper else None
+    except (OSError, UnicodeDecodeError) as e:
+        raise cli.fail(f"--paper {args.paper}: cannot read it ({e})") from None
+    try:
+        printed = _toml.loads(args.printed.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as e:
+        raise cli.fail(f"--printed {args.printed}: cannot read it ({e})") from None
+    cli.output_folders(args.out)
+    out = args.out / "paper-check.md"
+    try:
+        ffi, lib = build.build(args.generated, args.cache)
+    except (ValueError, build.BuildError) as e:
+        raise cli.fail(str(e)) from None
     print("equations ...", flush=True)
     expr_rows = check_expressions()
     print("claims ...", flush=True)
     claim_rows = check_claims(cfg, ffi, lib)
-    number_rows = check_numbers(_toml.loads(args.printed.read_text()), cfg)
+    number_rows = check_numbers(printed, cfg)
     print("units ...", flush=True)
     unit_result = check_units()
     print("premises, theorem constants, text ...", flush=True)
@@ -1424,7 +1451,8 @@ def main(argv: list[str] | None = None) -> int:
     if paper is not None:
         missing = [p["id"] for p in load_premises()["premise"] if p["quote"] not in paper]
         if missing:
-            raise SystemExit(f"assumptions.toml: quotes not found in {args.paper}: {missing}")
+            print(f"FAILED: assumptions.toml: quotes not found in {args.paper}: {missing}")
+            return 1
     from verify import simulate
 
     proven = proven_bounds(cfg, args.bounds_seconds) if args.bounds_seconds > 0 else None
@@ -1434,7 +1462,6 @@ def main(argv: list[str] | None = None) -> int:
     text_rows = check_text(expr_rows, claim_rows, number_rows, unit_result, paper)
     print("simulating the printed variants (each built as C) ...", flush=True)
     sim_rows = simulate_printed(cfg, args.cache)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     from verify import points
 
     graph_errors = validate_against_graph(cfg, points.sample(cfg, 200, seed=3))
@@ -1451,15 +1478,21 @@ def main(argv: list[str] | None = None) -> int:
         text_rows=text_rows,
         sim_model=_sim_model(cfg),
     )
-    args.out.write_text(text)
+    out.write_text(text)
     for r in expr_rows + claim_rows + number_rows + theorem_rows + text_rows + sim_rows:
         print(f"({r.id}) {r.quantity}: {r.status}")
     for e in unit_result.failed:
         print(f"units {e.id}: FAIL")
     for r in signal_rows:
         print(f"signal {r.signal}: {r.status}")
-    print(f"wrote {args.out}")
-    return 0
+    print(f"wrote {out}")
+    # the paper's misprints are findings; a re-derivation that is not the compiled law is ours
+    from verify.tolerances import VOCABULARY_VS_GRAPH
+
+    off = {k: v for k, v in graph_errors.items() if not v <= VOCABULARY_VS_GRAPH}
+    for k, v in off.items():
+        print(f"FAILED: re-derived {k} against the graph: {v:.2g} > {VOCABULARY_VS_GRAPH:g}")
+    return 1 if off else 0
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarr
     continuous mode; returns (max over samples and states of |dx|/kc, t, x_scipy)."""
     from scipy.integrate import solve_ivp
 
-    prefix = "ehs_ctrl_"
+    prefix = simulate.prefix_of(lib)
     c = simulate.new_controller(ffi, lib, cfg)
     tr = simulate.closed_loop(ffi, lib, cfg, duration=duration, continuous=True)
     pp = ffi.new("double[]", param_values(cfg.plant))
@@ -85,12 +85,13 @@ def cross_check(ffi, lib, cfg: Config, duration: float) -> tuple[float, np.ndarr
     W1, W2 = ffi.new("double[]", r1), ffi.new("double[]", r2)
     dW1, dW2 = ffi.new("double[]", r1), ffi.new("double[]", r2)
     xdot, yd = ffi.new("double[3]"), ffi.new("double[4]")
+    law = getattr(lib, f"{prefix}law")
 
     def rhs(t, s):
         lib.ehs_reference(t, yd)
         inp.x, inp.yd = list(s[:3]), list(yd)
         W1[0:r1], W2[0:r2] = list(s[3 : 3 + r1]), list(s[3 + r1 :])
-        lib.ehs_ctrl_law(c, inp, W1, W2, out, dW1, dW2)
+        law(c, inp, W1, W2, out, dW1, dW2)
         lib.ehs_plant_rhs(ffi.new("double[3]", list(s[:3])), out.u, t, pp, xdot)
         return [*xdot, *dW1, *dW2]
 
@@ -229,7 +230,8 @@ def build(
     stage("kernel back to back")
     pts = points.sample(cfg, n_points, SEED)
     sec = f"Kernel at {n_points} seeded points inside the barriers"
-    for barrier, prefix in (("log", "ehs_ctrl_"), ("quadratic", "ehs_ctrl_quad_")):
+    for barrier in ("log", "quadratic"):
+        prefix = simulate.prefix_of(lib, barrier)
         c = kernel.evaluate_c(ffi, lib, prefix, cfg, pts)
         cas = kernel.evaluate_casadi(cfg, pts, barrier)
         ref = kernel.evaluate_reference(cfg, pts, barrier)
@@ -248,11 +250,12 @@ def build(
             e <= tol.C_VS_REFERENCE,
         )
     p32 = kernel.as_float32(pts)
-    c64 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_", cfg, p32)
-    c32 = kernel.evaluate_c(ffi, lib, "ehs_ctrl_f32_", cfg, p32)
+    f32 = simulate.prefix_of(lib, "f32")
+    c64 = kernel.evaluate_c(ffi, lib, simulate.prefix_of(lib), cfg, p32)
+    c32 = kernel.evaluate_c(ffi, lib, f32, cfg, p32)
     for o in kernel.OUTPUTS:
         e = tol.normwise_error(c32[o], c64[o])
-        rep.add(sec, f"ehs_ctrl_f32_ vs double, {o}", e, tol.F32_VS_DOUBLE, e <= tol.F32_VS_DOUBLE)
+        rep.add(sec, f"{f32} vs double, {o}", e, tol.F32_VS_DOUBLE, e <= tol.F32_VS_DOUBLE)
     done("kernel back to back")
 
     # -- sampled-data closed loop under the implementation model -------------------------------

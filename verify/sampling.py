@@ -17,7 +17,6 @@ report. Runs are spread over a ``concurrent.futures`` executor, as the campaign'
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import dataclasses
 import os
@@ -29,10 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import config
 from codegen.config import Config, Plant
 from codegen.plant import param_values
-from verify import build, simulate
+from verify import build, cli, simulate
 from verify.constraints import (
     constraints_held,
     with_controller,
@@ -215,6 +213,21 @@ def run_map(
     return Map(tuple(points), plants, grid, delays, time.perf_counter() - t0)
 
 
+def requirement(
+    cfg: Config,
+    generated: Path,
+    cache: Path,
+    executor: cf.Executor,
+    progress: Callable[[int, int], None] | None = None,
+) -> float:
+    """The sample-time requirement at the configured delay [s]: ``largest_ts`` of the map
+    ``make verify`` runs (``REPORT_PLANTS`` over the default grid, refined), mapped at that
+    delay only. The extension must already be built in ``cache``."""
+    d = cfg.implementation.delay
+    m = run_map(cfg, generated, cache, executor, REPORT_PLANTS, delays=(d,), progress=progress)
+    return m.largest_ts(d)
+
+
 def text(m: Map) -> str:
     """The map as plain text: margins per Ts, one column per plant and delay."""
     cols = [(pl, d) for d in m.delays for pl in m.plants]
@@ -244,14 +257,18 @@ def text(m: Map) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m verify.sampling", description=__doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
-    ap.add_argument("--generated", type=Path, default=Path("generated"))
-    ap.add_argument("--workers", type=int, default=os.cpu_count())
-    ap.add_argument("--points", type=int, default=TS_POINTS, help="grid points, 10 us-0.5 ms")
+    ap = cli.parser("python -m verify.sampling", __doc__)
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+    ap.add_argument("--workers", type=cli.count, default=os.cpu_count(), help="processes")
+    ap.add_argument(
+        "--points", type=cli.count, default=TS_POINTS, help="grid points, 10 us-0.5 ms (>= 2)"
+    )
     args = ap.parse_args(argv)
+    cfg, _ = cli.load(args.config, args.generated)
     try:
-        cfg = config.load(args.config)
         cache = build.default_cache()
         build.build(args.generated, cache)
         grid = ts_grid(cfg, args.points)
@@ -262,6 +279,13 @@ def main(argv: list[str] | None = None) -> int:
         m = run_map(cfg, args.generated.resolve(), cache, ex, grid=grid, progress=progress)
     print(text(m))
     print(f"{len(m.points)} runs in {m.seconds:.0f} s")
+    d, ts = cfg.implementation.delay, cfg.controller.Ts
+    if not ts <= m.largest_ts(d):  # nan included
+        print(
+            f"FAILED: the configured Ts = {ts * 1e3:g} ms exceeds the requirement"
+            f" {m.largest_ts(d) * 1e3:.4g} ms at the configured delay {d:g}"
+        )
+        return 1
     return 0
 
 

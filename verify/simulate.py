@@ -14,41 +14,42 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.config import Config, Implementation
+from codegen.manifest import ROLES, Manifest
+from codegen.parameters import RUNTIME
 from codegen.plant import param_values
+from verify.build import manifest_of
 
-# Controller builds the simulator can drive: barrier -> (C prefix, simulator function).
-# "f32" is the float build of the log BLF (sampled loop only).
-BUILDS = {
-    "log": ("ehs_ctrl_", "ehs_sim_run"),
-    "quadratic": ("ehs_ctrl_quad_", "ehs_sim_run_quad"),
-    "f32": ("ehs_ctrl_f32_", "ehs_sim_run_f32"),
-}
+# The simulator function of each build role (verify/csrc/ehs_sim.h; f32: sampled loop only).
+SIMULATOR = {"log": "ehs_sim_run", "quadratic": "ehs_sim_run_quad", "f32": "ehs_sim_run_f32"}
+BUILDS = ROLES  # the roles ``barrier=`` accepts
 
 
-def status_names(lib, prefix: str = "ehs_ctrl_") -> dict[int, str]:
-    """The build's return codes as {value: name}, read from the compiled enum."""
-    enum = prefix.upper()
-    status = re.compile(rf"{enum}(OK|SATURATED|ERR_[A-Z]+)")  # not another build's EHS_CTRL_F32_
+def prefix_of(lib, role: str = "log") -> str:
+    """The symbol prefix of the build playing ``role`` in the extension ``lib``."""
+    return manifest_of(lib).build(role).prefix
+
+
+def status_names(lib, prefix: str | None = None) -> dict[int, str]:
+    """The build's return codes as {value: name}, read from the compiled enum (default: the
+    product build's)."""
+    enum = (prefix or prefix_of(lib)).upper()
+    status = re.compile(rf"{enum}(OK|SATURATED|ERR_[A-Z]+)")  # not another build's <P>_F32_
     return {getattr(lib, n): n[len(enum) :] for n in dir(lib) if status.fullmatch(n)}
 
 
 def fill_params(ffi, prefix: str, cfg: Config):
     """A new ``<prefix>params_t`` holding the config's controller (not the compiled defaults)."""
-    ct, pl = cfg.controller, cfg.plant
     p = ffi.new(f"{prefix}params_t *")
-    p.c, p.kb, p.sigma, p.tau = list(ct.c), list(ct.kb), list(ct.sigma), list(ct.tau)
-    p.kc = list(cfg.kc)
-    p.Ts, p.u_max = ct.Ts, ct.u_max
-    p.W1_0, p.W2_0 = list(cfg.initial.W1), list(cfg.initial.W2)
-    for name in ("J", "Dm", "beta_e", "Vt", "kt", "Ps"):
-        setattr(p, name, getattr(pl, name))
+    for param in RUNTIME:
+        v = param.value(cfg)
+        setattr(p, param.member, v if isinstance(v, float) else list(v))
     return p
 
 
 def new_controller(ffi, lib, cfg: Config, barrier: str = "log", prefix: str | None = None):
-    """An initialised controller instance of the build for ``barrier`` (or of the build with
-    this symbol ``prefix``, e.g. the float one); raises ValueError if init fails."""
-    prefix = BUILDS[barrier][0] if prefix is None else prefix
+    """An initialised controller instance of the build for role ``barrier`` (or of the build
+    with this symbol ``prefix``); raises ValueError if init fails."""
+    prefix = prefix_of(lib, barrier) if prefix is None else prefix
     c = ffi.new(f"{prefix}t *")
     status = getattr(lib, f"{prefix}init")(c, fill_params(ffi, prefix, cfg))
     if status != 0:
@@ -80,19 +81,20 @@ class Trajectory:
 
 
 def from_log(
-    log: np.ndarray, r1: int, x_end, x_absmax, faults: int, u_held: float = 0.0
+    log: np.ndarray, m: Manifest, x_end, x_absmax, faults: int, u_held: float = 0.0
 ) -> Trajectory:
-    """A :class:`Trajectory` from the simulator's log rows (``ehs_sim.h``; r1 nodes in
-    network 1), wherever the loop ran: the host or a target."""
+    """A :class:`Trajectory` from the simulator's log rows (their layout: the manifest's),
+    wherever the loop ran: the host or a target."""
+    col = m.column
     return Trajectory(
-        t=log[:, 0],
-        x=log[:, 1:4],
-        yd=log[:, 4:8],
-        u=log[:, 8],
-        z=log[:, 9:12],
-        status=log[:, 12].astype(int),
-        W1=log[:, 13 : 13 + r1],
-        W2=log[:, 13 + r1 :],
+        t=log[:, col("t")].ravel(),
+        x=log[:, col("x")],
+        yd=log[:, col("yd")],
+        u=log[:, col("u")].ravel(),
+        z=log[:, col("z")],
+        status=log[:, col("status")].ravel().astype(int),
+        W1=log[:, col("W1")],
+        W2=log[:, col("W2")],
         x_end=np.asarray(x_end, dtype=float),
         x_absmax=np.asarray(x_absmax, dtype=float),
         faults=faults,
@@ -182,16 +184,15 @@ def closed_loop(
     """
     if barrier not in BUILDS:
         raise ValueError(f"barrier = {barrier!r}: must be one of {', '.join(BUILDS)}")
-    _, fn = BUILDS[barrier]
+    fn = SIMULATOR[barrier]
+    m = manifest_of(lib)
     duration = cfg.simulation.duration if duration is None else duration
     Ts = cfg.controller.Ts
     n = int(round(duration / Ts))
     if n < 1:
         raise ValueError(f"duration = {duration!r}: shorter than one sample Ts = {Ts}")
     c = controller if controller is not None else new_controller(ffi, lib, cfg, barrier)
-    r1, r2 = len(cfg.rbf1.centres), len(cfg.rbf2.centres)
-    width = 13 + r1 + r2
-    log = np.empty((n, width))
+    log = np.empty((n, m.log_width))
     xmax = np.zeros(3)
     x = np.array(cfg.initial.x if x0 is None else x0, dtype=float)
     pp = np.asarray(param_values(cfg.plant) if plant is None else plant, dtype=float)
@@ -216,7 +217,7 @@ def closed_loop(
         faults = getattr(lib, fn + "_continuous")(
             *head, int(start), n, cfg.simulation.substeps, *tail
         )
-        return from_log(log, r1, x, xmax, int(faults))
+        return from_log(log, m, x, xmax, int(faults))
     im = cfg.implementation if implementation is None else implementation
     if noise is None:
         noise = measurement_noise(cfg, n, im)
@@ -236,7 +237,7 @@ def closed_loop(
         *head, held, int(start), n, cfg.simulation.substeps, model, *tail
     )
     if stop_on_fault:
-        ran = np.isnan(log[:, 0])
+        ran = np.isnan(log[:, m.column("t")].ravel())
         if ran.any():
             log = log[: int(np.argmax(ran))]
-    return from_log(log, r1, x, xmax, int(faults), held[0])
+    return from_log(log, m, x, xmax, int(faults), held[0])

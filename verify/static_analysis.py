@@ -18,13 +18,11 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from codegen import manifest
 from verify.build import compiler
 from verify.cross import tool
 
 EXPLAINED = Path(__file__).with_name("data") / "static_analysis.toml"
-# The firmware files: the controller builds. The plant and the Lyapunov certificate are
-# generated for verification on the host, and are analysed too.
-SOURCES = ("ehs_ctrl.c", "ehs_ctrl_f32.c", "ehs_ctrl_quad.c", "ehs_plant.c", "ehs_lyapunov.c")
 CLANG_TIDY_CHECKS = "-*,clang-analyzer-*,bugprone-*,cert-*"
 
 
@@ -42,6 +40,9 @@ class Analysis:
     findings: tuple[Finding, ...]
     versions: dict[str, str]
     explained: dict[tuple[str, str], str]  # (tool, rule) -> why it stays
+    # Every generated source (the manifest's): the controller builds, and the plant and the
+    # Lyapunov certificate, generated for verification on the host, analysed too.
+    sources: tuple[str, ...] = ()
 
 
 def _version(cmd: list[str]) -> str:
@@ -49,7 +50,7 @@ def _version(cmd: list[str]) -> str:
     return (out.stdout or out.stderr).splitlines()[0].strip()
 
 
-def _cppcheck(generated: Path, misra: bool) -> list[Finding]:
+def _cppcheck(generated: Path, sources, misra: bool) -> list[Finding]:
     exe = tool("cppcheck", "cppcheck")
     with tempfile.TemporaryDirectory(prefix="ehs-cppcheck-") as build_dir:
         cmd = [
@@ -57,7 +58,7 @@ def _cppcheck(generated: Path, misra: bool) -> list[Finding]:
             "--template={file}\t{line}\t{id}\t{message}", "-I", str(generated),
             *(["--addon=misra"] if misra else
               ["--enable=warning,style,performance,portability", "--inconclusive"]),
-            *(str(generated / s) for s in SOURCES),
+            *(str(generated / s) for s in sources),
         ]  # fmt: skip
         proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -81,10 +82,10 @@ def _cppcheck(generated: Path, misra: bool) -> list[Finding]:
 _DIAG = re.compile(r"^(.*?):(\d+):\d+: warning: (.*) \[([\w.,-]+)\]$")
 
 
-def _clang_tidy(generated: Path) -> list[Finding]:
+def _clang_tidy(generated: Path, sources) -> list[Finding]:
     exe = tool("clang-tidy", "clang-tidy")
-    sources = [str(generated / s) for s in SOURCES]
-    cmd = [exe, f"--checks={CLANG_TIDY_CHECKS}", "--quiet", *sources, "--", "-std=c99", "-I",
+    files = [str(generated / s) for s in sources]
+    cmd = [exe, f"--checks={CLANG_TIDY_CHECKS}", "--quiet", *files, "--", "-std=c99", "-I",
            str(generated)]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
     found = []
@@ -99,9 +100,9 @@ def _clang_tidy(generated: Path) -> list[Finding]:
     return found
 
 
-def _gcc_analyzer(generated: Path) -> list[Finding]:
+def _gcc_analyzer(generated: Path, sources) -> list[Finding]:
     found = []
-    for src in SOURCES:
+    for src in sources:
         cmd = [compiler(), "-std=c99", "-O2", "-fanalyzer", "-Wall", "-Wextra", "-I",
                str(generated), "-c", str(generated / src), "-o", "/dev/null"]  # fmt: skip
         proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -125,15 +126,16 @@ def run(generated: Path) -> Analysis:
 
     The analysers read a copy: cppcheck's addon leaves dump files beside what it reads, and
     generated/ must hold only what the generator writes."""
+    sources = manifest.load(generated).sources
     with tempfile.TemporaryDirectory(prefix="ehs-analysis-") as tmp:
         copy = Path(tmp)
         for path in Path(generated).glob("*.[ch]"):
             shutil.copy(path, copy / path.name)
         findings = [
-            *_cppcheck(copy, misra=False),
-            *_cppcheck(copy, misra=True),
-            *_clang_tidy(copy),
-            *_gcc_analyzer(copy),
+            *_cppcheck(copy, sources, misra=False),
+            *_cppcheck(copy, sources, misra=True),
+            *_clang_tidy(copy, sources),
+            *_gcc_analyzer(copy, sources),
         ]
     versions = {
         "cppcheck": _version([tool("cppcheck", "cppcheck"), "--version"]),
@@ -143,7 +145,7 @@ def run(generated: Path) -> Analysis:
                             text=True).stdout.splitlines() if "version" in ln), "?"),
         "gcc": _version([compiler(), "--version"]),
     }  # fmt: skip
-    return Analysis(tuple(findings), versions, load_explained())
+    return Analysis(tuple(findings), versions, load_explained(), sources)
 
 
 def unexplained(analysis: Analysis) -> list[str]:
@@ -163,7 +165,7 @@ def markdown(analysis: Analysis) -> str:
         f"{analysis.versions['cppcheck']} (default checks with warning, style, performance, "
         f"portability; and the MISRA C:2012 addon), {analysis.versions['clang-tidy']} "
         f"(`{CLANG_TIDY_CHECKS}`), {analysis.versions['gcc']} `-fanalyzer`; over "
-        + ", ".join(f"`{s}`" for s in SOURCES)
+        + ", ".join(f"`{s}`" for s in analysis.sources)
         + ". Every remaining finding is explained below (from "
         "`verify/data/static_analysis.toml`); an unexplained one fails `make firmware`.",
         "",

@@ -1,29 +1,29 @@
 #include "ehs_bench.h"
 
-/* One loop for both builds, through these macros. */
+/* One loop for both builds; ROLE names a build's symbol (ehs_binding.h). */
 #define BENCH_LOOP(PREFIX, REAL)                                                          \
     long k, faults = 0;                                                                   \
     double acc = 0.0;                                                                     \
     for (k = 0; k < n; ++k) {                                                             \
         const REAL *r = rows + 7 * (k % m);                                               \
-        PREFIX##input_t in;                                                               \
-        PREFIX##output_t out;                                                             \
+        PREFIX(input_t) in;                                                               \
+        PREFIX(output_t) out;                                                             \
         int i;                                                                            \
-        if (k % m == 0) PREFIX##reset(c);                                                 \
+        if (k % m == 0) PREFIX(reset)(c);                                                 \
         for (i = 0; i < 3; ++i) in.x[i] = r[i];                                           \
         for (i = 0; i < 4; ++i) in.yd[i] = r[3 + i];                                      \
-        if (PREFIX##step(c, &in, &out) < 0) ++faults;                                     \
+        if (PREFIX(step)(c, &in, &out) < 0) ++faults;                                     \
         acc += (double)out.u;                                                             \
     }                                                                                     \
     *u_sum = acc;                                                                         \
     return faults
 
-long ehs_bench_step(ehs_ctrl_t *c, const double *rows, long m, long n, double *u_sum)
+long ehs_bench_step(ROLE_LOG(t) *c, const double *rows, long m, long n, double *u_sum)
 {
-    BENCH_LOOP(ehs_ctrl_, double);
+    BENCH_LOOP(ROLE_LOG, double);
 }
 
-long ehs_bench_step_f32(ehs_ctrl_f32_t *c, const float *rows, long m, long n, double *u_sum)
+long ehs_bench_step_f32(ROLE_F32(t) *c, const float *rows, long m, long n, double *u_sum)
 {
-    BENCH_LOOP(ehs_ctrl_f32_, float);
+    BENCH_LOOP(ROLE_F32, float);
 }

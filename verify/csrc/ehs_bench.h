@@ -9,10 +9,9 @@
 #ifndef EHS_BENCH_H
 #define EHS_BENCH_H
 
-#include "ehs_ctrl.h"
-#include "ehs_ctrl_f32.h"
+#include "ehs_binding.h"
 
-long ehs_bench_step(ehs_ctrl_t *c, const double *rows, long m, long n, double *u_sum);
-long ehs_bench_step_f32(ehs_ctrl_f32_t *c, const float *rows, long m, long n, double *u_sum);
+long ehs_bench_step(ROLE_LOG(t) *c, const double *rows, long m, long n, double *u_sum);
+long ehs_bench_step_f32(ROLE_F32(t) *c, const float *rows, long m, long n, double *u_sum);
 
 #endif

@@ -9,14 +9,14 @@
 #define SIM_FN_MODEL ehs_sim_run_model
 #define SIM_FN_CONT ehs_sim_run_continuous
 #define SIM_RATE rate_log
-#define SIM_LAW ehs_ctrl_law
-#define SIM_CTRL_T ehs_ctrl_t
-#define SIM_INPUT_T ehs_ctrl_input_t
-#define SIM_OUTPUT_T ehs_ctrl_output_t
-#define SIM_STEP ehs_ctrl_step
-#define SIM_REAL ehs_ctrl_real
-#define SIM_N1 EHS_CTRL_N1
-#define SIM_N2 EHS_CTRL_N2
+#define SIM_LAW ROLE_LOG(law)
+#define SIM_CTRL_T ROLE_LOG(t)
+#define SIM_INPUT_T ROLE_LOG(input_t)
+#define SIM_OUTPUT_T ROLE_LOG(output_t)
+#define SIM_STEP ROLE_LOG(step)
+#define SIM_REAL ROLE_LOG(real)
+#define SIM_N1 EHS_N1
+#define SIM_N2 EHS_N2
 #include "ehs_sim_impl.h"
 #undef SIM_FN
 #undef SIM_FN_MODEL
@@ -35,14 +35,14 @@
 #define SIM_FN_MODEL ehs_sim_run_quad_model
 #define SIM_FN_CONT ehs_sim_run_quad_continuous
 #define SIM_RATE rate_quad
-#define SIM_LAW ehs_ctrl_quad_law
-#define SIM_CTRL_T ehs_ctrl_quad_t
-#define SIM_INPUT_T ehs_ctrl_quad_input_t
-#define SIM_OUTPUT_T ehs_ctrl_quad_output_t
-#define SIM_STEP ehs_ctrl_quad_step
-#define SIM_REAL ehs_ctrl_quad_real
-#define SIM_N1 EHS_CTRL_QUAD_N1
-#define SIM_N2 EHS_CTRL_QUAD_N2
+#define SIM_LAW ROLE_QUADRATIC(law)
+#define SIM_CTRL_T ROLE_QUADRATIC(t)
+#define SIM_INPUT_T ROLE_QUADRATIC(input_t)
+#define SIM_OUTPUT_T ROLE_QUADRATIC(output_t)
+#define SIM_STEP ROLE_QUADRATIC(step)
+#define SIM_REAL ROLE_QUADRATIC(real)
+#define SIM_N1 EHS_N1
+#define SIM_N2 EHS_N2
 #include "ehs_sim_impl.h"
 #undef SIM_FN
 #undef SIM_FN_MODEL
@@ -59,11 +59,11 @@
 
 /* the float build, sampled loop only: what a single-precision FPU runs */
 #define SIM_FN_MODEL ehs_sim_run_f32_model
-#define SIM_CTRL_T ehs_ctrl_f32_t
-#define SIM_INPUT_T ehs_ctrl_f32_input_t
-#define SIM_OUTPUT_T ehs_ctrl_f32_output_t
-#define SIM_STEP ehs_ctrl_f32_step
-#define SIM_REAL ehs_ctrl_f32_real
-#define SIM_N1 EHS_CTRL_F32_N1
-#define SIM_N2 EHS_CTRL_F32_N2
+#define SIM_CTRL_T ROLE_F32(t)
+#define SIM_INPUT_T ROLE_F32(input_t)
+#define SIM_OUTPUT_T ROLE_F32(output_t)
+#define SIM_STEP ROLE_F32(step)
+#define SIM_REAL ROLE_F32(real)
+#define SIM_N1 EHS_N1
+#define SIM_N2 EHS_N2
 #include "ehs_sim_impl.h"

@@ -5,24 +5,20 @@
  *      continue a run)
  * pp:  in, EHS_PLANT_NP plant parameters (ehs_plant.h)
  * x:   in/out, 3: plant state at sample k0 (t = k0*Ts); on return the state at (k0 + n)*Ts
- * log: out, n rows of EHS_SIM_LOG_WIDTH(N1, N2) doubles, one per sample, taken *before* the
- *      sample's step: t, x[3], yd[4], u (the output; applied after any delay), z[3], status,
- *      W1[N1], W2[N2]
+ * log: out, n rows of EHS_LOG_WIDTH doubles, one per sample, taken *before* the sample's
+ *      step: t, x[3], yd[4], u (the output; applied after any delay), z[3], status, W1[N1],
+ *      W2[N2], at the offsets EHS_LOG_T, EHS_LOG_X, ... (codegen/manifest.py: log_layout)
  * xmax: in/out, 3: running max of |x_i| over every RK4 step, between samples too (the
  *      caller initialises it, e.g. to 0)
  * Returns the number of samples whose status was an error (< 0); on error u = 0 is applied. */
 #ifndef EHS_SIM_H
 #define EHS_SIM_H
 
-#include "ehs_ctrl.h"
-#include "ehs_ctrl_f32.h"
-#include "ehs_ctrl_quad.h"
+#include "ehs_binding.h" /* the generated builds by role, and the log layout EHS_LOG_* */
 
-#define EHS_SIM_LOG_WIDTH(n1, n2) (13 + (n1) + (n2))
-
-long ehs_sim_run(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n, int substeps,
+long ehs_sim_run(ROLE_LOG(t) *c, const double *pp, double *x, long k0, long n, int substeps,
                  double *log, double *xmax);
-long ehs_sim_run_quad(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0, long n,
+long ehs_sim_run_quad(ROLE_QUADRATIC(t) *c, const double *pp, double *x, long k0, long n,
                       int substeps, double *log, double *xmax);
 
 /* The implementation model of a run: what stands between the sampled law and the plant.
@@ -54,22 +50,22 @@ typedef struct {
 /* The loop under a model (NULL: the ideal one). u_held: in/out, the voltage applied at the
  * start (0 at t = 0; the last sample's u on return, to continue a run). The log's u is the
  * controller's output at each sample, which the plant receives after the delay. */
-long ehs_sim_run_model(ehs_ctrl_t *c, const double *pp, double *x, double *u_held, long k0,
+long ehs_sim_run_model(ROLE_LOG(t) *c, const double *pp, double *x, double *u_held, long k0,
                        long n, int substeps, const ehs_sim_model_t *model, double *log,
                        double *xmax);
-long ehs_sim_run_quad_model(ehs_ctrl_quad_t *c, const double *pp, double *x, double *u_held,
+long ehs_sim_run_quad_model(ROLE_QUADRATIC(t) *c, const double *pp, double *x, double *u_held,
                             long k0, long n, int substeps, const ehs_sim_model_t *model,
                             double *log, double *xmax);
-long ehs_sim_run_f32_model(ehs_ctrl_f32_t *c, const double *pp, double *x, double *u_held,
+long ehs_sim_run_f32_model(ROLE_F32(t) *c, const double *pp, double *x, double *u_held,
                            long k0, long n, int substeps, const ehs_sim_model_t *model,
                            double *log, double *xmax);
 
 /* The same, with continuous control: the law evaluated at every RK4 stage and the weights
  * integrated with the plant (continuous adaptive laws), instead of Ts-sampled with ZOH. The
  * log's u and z are the law's at the sample instants; c's weights are updated at the end. */
-long ehs_sim_run_continuous(ehs_ctrl_t *c, const double *pp, double *x, long k0, long n,
+long ehs_sim_run_continuous(ROLE_LOG(t) *c, const double *pp, double *x, long k0, long n,
                             int substeps, double *log, double *xmax);
-long ehs_sim_run_quad_continuous(ehs_ctrl_quad_t *c, const double *pp, double *x, long k0,
+long ehs_sim_run_quad_continuous(ROLE_QUADRATIC(t) *c, const double *pp, double *x, long k0,
                                  long n, int substeps, double *log, double *xmax);
 
 #endif

@@ -54,7 +54,7 @@ long SIM_FN_MODEL(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, lo
                   int substeps, const ehs_sim_model_t *model, double *log, double *xmax)
 {
     const double Ts = c->p.Ts;
-    const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
+    const int width = EHS_LOG_WIDTH;
     const double *noise = model ? model->noise : NULL, *hold = model ? model->hold : NULL;
     const double delay = model ? model->delay : 0.0;
     double t_held = (double)k0 * Ts;  /* with hold: the sum of the holds so far */
@@ -77,27 +77,27 @@ long SIM_FN_MODEL(SIM_CTRL_T *c, const double *pp, double *x, double *u_held, lo
                                             model ? model->resolution[i] : 0.0);
         }
         for (i = 0; i < 4; ++i) in.yd[i] = (SIM_REAL)yd[i];
-        for (i = 0; i < SIM_N1; ++i) row[13 + i] = (double)c->W1[i];
-        for (i = 0; i < SIM_N2; ++i) row[13 + SIM_N1 + i] = (double)c->W2[i];
+        for (i = 0; i < SIM_N1; ++i) row[EHS_LOG_W1 + i] = (double)c->W1[i];
+        for (i = 0; i < SIM_N2; ++i) row[EHS_LOG_W2 + i] = (double)c->W2[i];
         status = SIM_STEP(c, &in, &out);
         if (status < 0) ++faults;
         if (model && model->freeze_weights) {
-            for (i = 0; i < SIM_N1; ++i) c->W1[i] = (SIM_REAL)row[13 + i];
-            for (i = 0; i < SIM_N2; ++i) c->W2[i] = (SIM_REAL)row[13 + SIM_N1 + i];
+            for (i = 0; i < SIM_N1; ++i) c->W1[i] = (SIM_REAL)row[EHS_LOG_W1 + i];
+            for (i = 0; i < SIM_N2; ++i) c->W2[i] = (SIM_REAL)row[EHS_LOG_W2 + i];
         }
         u = (double)out.u;
-        row[0] = t;
-        for (i = 0; i < 3; ++i) row[1 + i] = x[i];
-        for (i = 0; i < 4; ++i) row[4 + i] = yd[i];
-        row[8] = u;
-        for (i = 0; i < 3; ++i) row[9 + i] = (double)out.z[i];
-        row[12] = status;
+        row[EHS_LOG_T] = t;
+        for (i = 0; i < 3; ++i) row[EHS_LOG_X + i] = x[i];
+        for (i = 0; i < 4; ++i) row[EHS_LOG_YD + i] = yd[i];
+        row[EHS_LOG_U] = u;
+        for (i = 0; i < 3; ++i) row[EHS_LOG_Z + i] = (double)out.z[i];
+        row[EHS_LOG_STATUS] = status;
         if (d > 0.0) sim_rk4(x, *u_held, t, d, sim_steps(d, H, substeps), pp, xmax);
         if (d < H) sim_rk4(x, u, t + d, H - d, sim_steps(H - d, H, substeps), pp, xmax);
         *u_held = u;
         if (hold) t_held += hold[k];
         if (status < 0 && model && model->stop_on_fault) {
-            for (++k; k < n; ++k) log[k * width] = NAN;
+            for (++k; k < n; ++k) log[k * width + EHS_LOG_T] = NAN;
             break;
         }
     }
@@ -133,7 +133,7 @@ long SIM_FN_CONT(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, in
 {
     enum { NS = 3 + SIM_N1 + SIM_N2 };
     const double Ts = c->p.Ts, h = Ts / substeps;
-    const int width = EHS_SIM_LOG_WIDTH(SIM_N1, SIM_N2);
+    const int width = EHS_LOG_WIDTH;
     double s[NS], k1[NS], k2[NS], k3[NS], k4[NS], ss[NS];
     long k, faults = 0;
     int j, i;
@@ -145,13 +145,14 @@ long SIM_FN_CONT(SIM_CTRL_T *c, const double *pp, double *x, long k0, long n, in
         SIM_OUTPUT_T out;
         int status = SIM_RATE(c, pp, t, s, k1, &out);
         if (status < 0) ++faults;
-        row[0] = t;
-        for (i = 0; i < 3; ++i) row[1 + i] = s[i];
-        ehs_reference(t, row + 4);
-        row[8] = out.u;
-        for (i = 0; i < 3; ++i) row[9 + i] = out.z[i];
-        row[12] = status;
-        for (i = 0; i < SIM_N1 + SIM_N2; ++i) row[13 + i] = s[3 + i];
+        row[EHS_LOG_T] = t;
+        for (i = 0; i < 3; ++i) row[EHS_LOG_X + i] = s[i];
+        ehs_reference(t, row + EHS_LOG_YD);
+        row[EHS_LOG_U] = out.u;
+        for (i = 0; i < 3; ++i) row[EHS_LOG_Z + i] = out.z[i];
+        row[EHS_LOG_STATUS] = status;
+        for (i = 0; i < SIM_N1; ++i) row[EHS_LOG_W1 + i] = s[3 + i];
+        for (i = 0; i < SIM_N2; ++i) row[EHS_LOG_W2 + i] = s[3 + SIM_N1 + i];
         for (j = 0; j < substeps; ++j) {  /* RK4 on (x, W), the law at every stage */
             double ts = t + j * h;
             SIM_OUTPUT_T o;

@@ -5,7 +5,7 @@
  * loop.in:  EHS_PLANT_NP doubles of plant parameters, x0[3] doubles, uint32 n, uint32 substeps,
  *           then the implementation model: delay (fraction of Ts) and resolution[3] (doubles,
  *           ehs_sim.h)
- * loop.out: n log rows of EHS_SIM_LOG_WIDTH doubles (as ehs_sim.h describes), then xmax[3]
+ * loop.out: n log rows of EHS_LOG_WIDTH doubles (as ehs_sim.h describes), then xmax[3]
  *           doubles (max |x_i| over every RK4 step), then int32 faults (samples with status < 0)
  */
 #include <math.h>
@@ -30,7 +30,7 @@ static long loop_run_model(SIM_CTRL_T *c, const double *pp, double *x, double *u
                            double *xmax);
 #include "ehs_sim_impl.h"
 
-enum { CHUNK = 256, WIDTH = EHS_SIM_LOG_WIDTH(CTRL_N1, CTRL_N2) };
+enum { CHUNK = 256, WIDTH = EHS_LOG_WIDTH };
 
 static double log_rows[CHUNK * WIDTH];
 static CTRL(t) ctrl;

@@ -1,20 +1,18 @@
 /* Which generated controller a test image links: -DEHS_FW_F32 for the float build, otherwise
- * the double build. CTRL(step) names that build's function, ctrl_real its real type. */
+ * the double build (ehs_binding.h names both by role). CTRL(step) names that build's
+ * function, ctrl_real its real type. */
 #ifndef CTRL_BUILD_H
 #define CTRL_BUILD_H
 
+#include "ehs_binding.h"
+
 #if defined(EHS_FW_F32)
-#include "ehs_ctrl_f32.h"
-#define CTRL(name) ehs_ctrl_f32_##name
-#define CTRL_N1 EHS_CTRL_F32_N1
-#define CTRL_N2 EHS_CTRL_F32_N2
-typedef ehs_ctrl_f32_real ctrl_real;
+#define CTRL(name) ROLE_F32(name)
 #else
-#include "ehs_ctrl.h"
-#define CTRL(name) ehs_ctrl_##name
-#define CTRL_N1 EHS_CTRL_N1
-#define CTRL_N2 EHS_CTRL_N2
-typedef ehs_ctrl_real ctrl_real;
+#define CTRL(name) ROLE_LOG(name)
 #endif
+#define CTRL_N1 EHS_N1
+#define CTRL_N2 EHS_N2
+typedef CTRL(real) ctrl_real;
 
 #endif

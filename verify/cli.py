@@ -1,0 +1,86 @@
+"""What every entry point of verify shares: reading the scenario and the generated/ that holds
+its C, or one line on stderr and exit status 2.
+
+Exit statuses, for every ``python -m verify...`` command: 0 every check passed, 1 a check
+failed, 2 bad input or usage (a config error, a generated/ from another config, a missing
+tool), with one message and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+from codegen import manifest, scenario
+from codegen.config import Config
+from codegen.manifest import Manifest
+
+USAGE = 2
+
+
+def fail(message: str) -> SystemExit:
+    """Print ``error: message`` to stderr; the SystemExit(2) to raise."""
+    print(f"error: {message}", file=sys.stderr)
+    return SystemExit(USAGE)
+
+
+def load(config: str | Path, generated: str | Path) -> tuple[Config, Manifest]:
+    """The scenario at ``config`` and the manifest of ``generated``, if generated/ holds the C
+    of that scenario; else exit 2 naming both and the command that fixes it."""
+    try:
+        cfg = scenario.load(config)
+        return cfg, manifest.require(generated, cfg, config)
+    except ValueError as e:  # ConfigError and StaleError: the message says what and how
+        raise fail(str(e)) from None
+
+
+def load_config(config: str | Path) -> Config:
+    """The scenario at ``config`` (for commands that do not read generated/); exit 2 if bad."""
+    try:
+        return scenario.load(config)
+    except ValueError as e:
+        raise fail(str(e)) from None
+
+
+class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """``--help`` that names every option's default and keeps the docstring's line breaks."""
+
+
+def parser(prog: str, description: str | None) -> argparse.ArgumentParser:
+    """The argument parser of a ``python -m verify...`` command (see ``Formatter``)."""
+    return argparse.ArgumentParser(prog=prog, description=description, formatter_class=Formatter)
+
+
+def _number(kind, ok, rule: str):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {rule}") from None
+        if not (math.isfinite(v) and ok(v)):
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {rule}")
+        return v
+
+    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    return parse
+
+
+# argparse types: a bad value exits 2 with argparse's usage line and one error line
+count = _number(int, lambda v: v >= 1, "an integer >= 1")
+positive = _number(float, lambda v: v > 0, "a number > 0")
+nonnegative = _number(float, lambda v: v >= 0, "a number >= 0")
+
+
+def output_folders(*folders: Path) -> None:
+    """Create each output folder (``--out``, ``--data``, ``--work``) before any run; exit 2 if
+    one cannot be created or written to."""
+    for folder in folders:
+        try:
+            Path(folder).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise fail(f"output folder {str(folder)!r}: cannot create it ({e.strerror})") from None
+        if not os.access(folder, os.W_OK):
+            raise fail(f"output folder {str(folder)!r}: not writable")
