@@ -35,10 +35,11 @@
  * Each call computes u from the current weights, then advances the weights by one
  * forward-Euler step of Ts, W += Ts dW/dt, whatever time really passed: a late or missed
  * call is not detected. A call that returns an error does not advance the weights. Apply
- * out.u as soon as step returns: the design allows one sample of computation delay. To
- * change Ts, call init again. Execution time is bounded (no allocation, no recursion, only
- * loops of fixed length); docs/firmware.md gives the instructions per step and the stack on
- * Cortex-M.
+ * out.u as soon as step returns. The proof assumes no delay; `make verify` simulates the
+ * config's [implementation] delay (up to one sample) and reports the largest Ts that keeps
+ * every constraint with it (docs/verification.md). To change Ts, call init again.
+ * Execution time is bounded (no allocation, no recursion, only loops of fixed length);
+ * docs/firmware.md gives the instructions per step and the stack on Cortex-M.
  *
  * @par Re-entrancy, threads, aliasing
  * Every function is re-entrant: no globals and no static mutable state; all the state is in

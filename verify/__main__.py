@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import config
+from codegen import config, manifest
 from verify import ablation, build, cli, constraints, figures, report, sampling
 
 
@@ -301,6 +301,8 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
     return {
         "config": cfg.name,
         "config_sha256": cfg.digest(),
+        "c_sha256": manifest.c_digest(cfg),  # what generated/manifest.json records
+        "verification_sha256": manifest.verification_digest(cfg),
         "checks": [
             {
                 "section": r.section,
