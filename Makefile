@@ -4,24 +4,41 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 CONFIG  ?= configs/paper.toml
+# docs/ describes this scenario only: `make docs` ignores CONFIG
+DOCS_CONFIG := configs/paper.toml
 
-.PHONY: help generate check-generated test verify map firmware fuzz campaign bench inspect lint clean
+.PHONY: help generate check-generated test test-fast verify map firmware fuzz campaign bench inspect \
+	paper-check docs docs-measured lint clean
 
 help:
-	@echo "make generate         write generated/ from $(CONFIG)"
-	@echo "make test             run the test suite (pytest)"
-	@echo "make verify           every check of the compiled C: references, closed loop with delay,"
-	@echo "                      Lyapunov constants, proven bounds, sample-time map, ablations (~3 min)"
-	@echo "                      (VERIFY_FLAGS=--quick: a smoke run; python -m verify --help)"
-	@echo "make map              the sample-time map over all four plants (python -m verify.sampling)"
+	@echo "Every target reads CONFIG (now $(CONFIG)); for another scenario generate, then verify:"
+	@echo "  make generate CONFIG=configs/mine.toml && make verify CONFIG=configs/mine.toml"
+	@echo "(every command refuses, with exit 2, a generated/ written from another config)."
+	@echo "Ordinary runs write under build/ only; docs/ changes only with make docs / docs-measured."
+	@echo ""
+	@echo "make generate         write generated/ from CONFIG"
 	@echo "make check-generated  fail if generated/ differs from what the generator writes"
-	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU, write docs/firmware.md"
-	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each)"
-	@echo "make campaign         Monte Carlo robustness (CAMPAIGN_RUNS=1000), writes docs/campaign.md"
-	@echo "make bench            benchmarks against CasADi, SymPy C, numpy, scipy: docs/benchmarks.md"
-	@echo "make inspect          print alpha2 and Xi (NAMES=... FORMAT=text|latex|c), write"
-	@echo "                      docs/derivation.md and docs/paper-check.md"
-	@echo "make lint             ruff"
+	@echo "make test             the test suite (pytest); it tests configs/paper.toml whatever CONFIG"
+	@echo "                      says, so generated/ must be from it (make generate)"
+	@echo "make test-fast        the suite less its slow tests and those needing a tool other than gcc"
+	@echo "                      (markers: pyproject.toml); under a minute"
+	@echo "make verify           every check of the compiled C: references, closed loop with delay,"
+	@echo "                      Lyapunov constants, proven bounds, sample-time map, ablations (~3 min):"
+	@echo "                      build/report/ (VERIFY_FLAGS=--quick: a smoke run; python -m verify --help)"
+	@echo "make map              the sample-time map over all four plants (prints; python -m verify.sampling)"
+	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU (~2 min): build/firmware/"
+	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each): build/fuzz/"
+	@echo "make campaign         Monte Carlo robustness (CAMPAIGN_RUNS=1000, ~6 min): build/campaign/"
+	@echo "make bench            benchmarks against CasADi, SymPy C, numpy, scipy: build/bench/"
+	@echo "make inspect          print named expressions of the derivation (NAMES=\"$(NAMES)\""
+	@echo "                      FORMAT=text|latex|c; NAMES= lists the names); writes nothing"
+	@echo "make paper-check      the paper checked equation by equation: build/paper-check/"
+	@echo "make docs             regenerate the deterministic docs from $(DOCS_CONFIG), byte for byte"
+	@echo "                      on any machine (CI fails if they differ from the committed ones):"
+	@echo "                      verification.md + figures, derivation.md, paper-check.md, firmware.md"
+	@echo "make docs-measured    regenerate the docs CI does not reproduce: benchmarks.md (timings of"
+	@echo "                      this machine, a snapshot) and campaign.md + figures (1000 runs, ~6 min)"
+	@echo "make lint             ruff check and ruff format --check"
 
 $(STAMP): pyproject.toml
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
@@ -37,35 +54,57 @@ check-generated: $(STAMP)
 test: $(STAMP)
 	$(VPY) -m pytest -q
 
+# the markers are registered in pyproject.toml ([tool.pytest.ini_options])
+FAST := not slow and not firmware and not qemu and not valgrind and not clang and not llvm_cov \
+	and not cppcheck and not clang_tidy and not sanitizers and not dask
+test-fast: $(STAMP)
+	$(VPY) -m pytest -q -m "$(FAST)"
+
 VERIFY_FLAGS ?=
 verify: $(STAMP)
-	$(VPY) -m verify --config $(CONFIG) $(VERIFY_FLAGS)
+	$(VPY) -m verify --config $(CONFIG) --out build/report $(VERIFY_FLAGS)
 
 map: $(STAMP)
 	$(VPY) -m verify.sampling --config $(CONFIG)
 
 firmware: $(STAMP)
-	$(VPY) -m verify.firmware --config $(CONFIG)
+	$(VPY) -m verify.firmware --config $(CONFIG) --out build/firmware
 
 FUZZ_SECONDS ?= 60
 fuzz: $(STAMP)
-	$(VPY) -m verify.fuzz --seconds $(FUZZ_SECONDS)
+	$(VPY) -m verify.fuzz --config $(CONFIG) --seconds $(FUZZ_SECONDS)
 
 CAMPAIGN_RUNS ?= 1000
 campaign: $(STAMP)
-	$(VPY) -m verify.campaign --config $(CONFIG) --runs $(CAMPAIGN_RUNS)
+	$(VPY) -m verify.campaign --config $(CONFIG) --runs $(CAMPAIGN_RUNS) --out build/campaign
 
 bench: $(STAMP)
-	$(VPY) -m verify.bench --config $(CONFIG)
+	$(VPY) -m verify.bench --config $(CONFIG) --out build/bench
 
 NAMES  ?= alpha2 Xi
 FORMAT ?= text
 inspect: $(STAMP)
-	$(VPY) -m codegen inspect $(NAMES) --format $(FORMAT) --config $(CONFIG) --docs docs/derivation.md
-	$(VPY) -m verify.paper_check --config $(CONFIG) --out docs/paper-check.md
+	$(VPY) -m codegen inspect $(NAMES) --format $(FORMAT) --config $(CONFIG)
+
+paper-check: $(STAMP)
+	$(VPY) -m verify.paper_check --config $(CONFIG) --out build/paper-check
+
+# The same commands with their Markdown pointed at docs/; run times and host-dependent figures
+# stay in build/ (verification.json, firmware.json). verify runs first: firmware takes the
+# sample-time requirement from its build/report/verification.json.
+docs: $(STAMP)
+	$(VPY) -m verify --config $(DOCS_CONFIG) --out docs
+	$(VPY) -m codegen inspect --config $(DOCS_CONFIG) --out docs
+	$(VPY) -m verify.paper_check --config $(DOCS_CONFIG) --out docs
+	$(VPY) -m verify.firmware --config $(DOCS_CONFIG) --out docs
+
+docs-measured: $(STAMP)
+	$(VPY) -m verify.bench --config $(DOCS_CONFIG) --out docs
+	$(VPY) -m verify.campaign --config $(DOCS_CONFIG) --runs 1000 --out docs
 
 lint: $(STAMP)
 	$(VPY) -m ruff check codegen verify tests
+	$(VPY) -m ruff format --check codegen verify tests
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -214,6 +214,36 @@ def print_function(
     return "\n".join([head, sig, "{", *body, *lines, "}"]) + "\n"
 
 
+def operation_counts(f: ca.Function, share_reciprocals: bool = False) -> dict[str, int]:
+    """How many of each CasADi operation the printed kernel performs (for benchmarks/docs),
+    with ``share_reciprocals`` as :func:`print_function` was given it: a shared divisor then
+    costs one ``inv`` and each of its divisions a ``mul``."""
+    names = {v: k[3:].lower() for k, v in vars(ca).items() if k.startswith("OP_")}
+    counts: dict[str, int] = {}
+    for k in range(f.n_instructions()):
+        op = names.get(f.instruction_id(k), "?")
+        if op in ("input", "output", "const", "assign"):
+            continue
+        counts[op] = counts.get(op, 0) + 1
+    if share_reciprocals:
+        uses = _divisor_uses(f)
+        divs = {k: 0 for k in uses}
+        written: dict[int, int] = {}
+        for k in range(f.n_instructions()):
+            op, a, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+            if op == ca.OP_DIV:
+                key = (a[1], written.get(a[1], -1))
+                divs[key] += 1
+            if op != ca.OP_OUTPUT:
+                written[o[0]] = k
+        for key in shared_divisors(f):
+            invs = uses[key] - divs[key]  # the OP_INV uses of this value: now a plain copy
+            counts["div"] = counts.get("div", 0) - divs[key]
+            counts["mul"] = counts.get("mul", 0) + divs[key]
+            counts["inv"] = counts.get("inv", 0) - invs + 1
+    return dict(sorted((k, v) for k, v in counts.items() if v))
+
+
 def _size(sp: ca.Sparsity) -> str:
     """``[n]`` for a vector or scalar, ``[n] (r x c, column-major)`` for a matrix."""
     r, c = sp.shape

@@ -85,6 +85,7 @@ def test_the_table_changes_when_the_networks_matter(cfg, clib, cffi_cache, norma
     assert abs(base["derived"].margin - base["networks off"].margin) < 1e-3
 
 
+@pytest.mark.slow
 def test_scenarios_drawn_by_the_search_are_admissible(cfg):
     rng = np.random.default_rng(1)
     for sc in ablation.draw(cfg, rng, 10):

@@ -51,9 +51,12 @@ def test_the_c_timing_loop_replays_what_python_would(cfg, compiled):
             total += out.u
     assert faults == sum(s < 0 for s in statuses)
     assert u_sum[0] == total
-    assert set(statuses) <= {getattr(lib, f"{m.build('log').macro}{s}") for s in ("OK", "SATURATED")}
+    assert set(statuses) <= {
+        getattr(lib, f"{m.build('log').macro}{s}") for s in ("OK", "SATURATED")
+    }
 
 
+@pytest.mark.slow
 def test_operation_counts_put_our_exp_and_sqrt_at_the_least(cfg):
     table = {name: (ours, peer, least) for name, ours, peer, least in bench.operation_table(cfg)}
     assert table["exp"][0] == table["exp"][2] == len(cfg.rbf1.centres) + len(cfg.rbf2.centres)

@@ -290,6 +290,7 @@ def test_weight_box_is_the_forward_invariant_one(cfg):
     assert all(np.isinf(bounds.weight_box(cfg, 1.0)[0]))
 
 
+@pytest.mark.slow
 def test_proof_brackets_are_ordered_and_name_their_sets(proof):
     assert {b.set_name for b in proof.bounds} == {"S(0.95)", "S(0.95) & K"}
     for b in proof.bounds:
@@ -302,6 +303,7 @@ def test_proof_brackets_are_ordered_and_name_their_sets(proof):
     assert "OP_EXP" in dict(proof.kernel_ops)
 
 
+@pytest.mark.slow
 def test_alpha1_matches_its_closed_form(cfg, proof):
     b = proof.bound("sup|alpha1|", "S(0.95)")
     closed = cfg.reference.bounds[1] + cfg.controller.c[0] * RHO * cfg.controller.kb[0]
@@ -309,6 +311,7 @@ def test_alpha1_matches_its_closed_form(cfg, proof):
     assert b.upper_proven - b.lower_found <= 1e-12 * closed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, set_name",
     [("alpha1", "S(0.95)"), ("alpha2", "S(0.95)"), ("alpha2", "S(0.95) & K"), ("u", "S(0.95) & K")],
@@ -334,6 +337,7 @@ def test_proven_sup_encloses_sampled_values(cfg, proof, name, set_name):
     assert top >= 0.5 * b.upper_proven
 
 
+@pytest.mark.slow
 def test_a_planted_wrong_gain_breaks_the_proven_bounds(cfg, proof):
     """c1 scaled by 3 in the parameters the points are evaluated with (not those proven)."""
     k = np.asarray(kernel_params(cfg), dtype=float)
@@ -376,6 +380,7 @@ def test_denominators_hold_on_the_barrier_set_and_fail_at_its_edge(cfg, comp):
         assert abs(row.witness[i - 1]) == cfg.controller.kb[i - 1]
 
 
+@pytest.mark.slow
 def test_sqrt_argument_holds_with_k_and_fails_past_the_supply(cfg, comp, proof):
     sk = [r for r in proof.nonzero if r.set_name == "S(0.95) & K"]
     assert all(r.holds is True for r in sk)
@@ -394,6 +399,7 @@ def test_sqrt_argument_holds_with_k_and_fails_past_the_supply(cfg, comp, proof):
     assert next(r for r in rows if r.kind == "sqrt argument").holds is True
 
 
+@pytest.mark.slow
 def test_theorem_requirement_is_judged_with_the_proven_bounds(cfg, proof):
     t = {row.state: row for row in proof.theorem}
     assert t[1].holds is True  # kc1 = kb1 + A0 by construction
@@ -420,6 +426,7 @@ def test_bad_parameters_are_refused(cfg, comp):
         bounds.search(comp, reg, "w", 1)
 
 
+@pytest.mark.slow
 def test_command_line_prints_the_table(capsys):
     paper = str(REPO / "configs" / "paper.toml")
     assert bounds.main(["--config", paper, "--seconds", "3"]) == 0

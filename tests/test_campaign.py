@@ -32,6 +32,7 @@ def pooled(work):
         return campaign.run_campaign(work, ex)
 
 
+@pytest.mark.slow
 def test_every_kind_runs_and_nominal_kinds_keep_the_constraints(pooled):
     assert [r.index for r in pooled] == list(range(RUNS))
     assert {r.kind for r in pooled} == set(campaign.KINDS)
@@ -46,12 +47,13 @@ def test_every_kind_runs_and_nominal_kinds_keep_the_constraints(pooled):
             assert r.held, r
 
 
+@pytest.mark.slow
 def test_a_run_reruns_alone_to_the_same_numbers(work, pooled):
     for i in (3, RUNS - 1):
         assert campaign.run_one(work[i]) == pooled[i]
 
 
-def test_the_draws_differ_between_runs_and_seeds(work):
+def test_the_draws_differ_between_runs_and_seeds():
     cfg = campaign._config(str(CONFIG))
     a = campaign.draw(cfg, "plant mismatch", np.random.default_rng([7, 0]), 10)[5]
     b = campaign.draw(cfg, "plant mismatch", np.random.default_rng([7, 8]), 10)[5]
@@ -59,6 +61,7 @@ def test_the_draws_differ_between_runs_and_seeds(work):
     assert a != b and a != c
 
 
+@pytest.mark.slow
 def test_a_valve_too_weak_to_follow_breaks_a_constraint_and_says_so(work):
     weak = dataclasses.replace(
         work[4], kind="valve limit", spread=campaign.Spread(u_max=(0.01, 0.02))
@@ -69,6 +72,8 @@ def test_a_valve_too_weak_to_follow_breaks_a_constraint_and_says_so(work):
     assert r.first_fault is not None
 
 
+@pytest.mark.slow
+@pytest.mark.dask
 def test_the_same_code_runs_on_a_dask_cluster(work, pooled):
     distributed = pytest.importorskip("distributed")
     with (
@@ -81,6 +86,7 @@ def test_the_same_code_runs_on_a_dask_cluster(work, pooled):
     assert on_dask == pooled
 
 
+@pytest.mark.slow
 def test_summary_and_report(pooled, tmp_path):
     rows = campaign.summary(pooled)
     assert [r["kind"] for r in rows] == list(campaign.KINDS)
@@ -92,6 +98,7 @@ def test_summary_and_report(pooled, tmp_path):
     assert f"python -m verify.campaign --seed 7 --runs {RUNS} --duration {DURATION:g}" in text
 
 
+@pytest.mark.slow
 def test_the_command_writes_the_report_and_reruns_one_case(tmp_path, capsys):
     args = ["--runs", "8", "--duration", "0.2", "--seed", "3", "--out", str(tmp_path / "md"),
             "--data", str(tmp_path), "--workers", "2", "--config", str(CONFIG),

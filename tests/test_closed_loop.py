@@ -15,13 +15,14 @@ def run(cfg, clib):
     return simulate.closed_loop(ffi, lib, cfg)
 
 
-def test_runs_the_whole_scenario_without_a_fault(cfg, run):
+def test_runs_the_whole_scenario_without_a_fault(cfg, compiled, run):
     assert len(run.t) == round(cfg.simulation.duration / cfg.controller.Ts)
-    assert run.faults == 0
+    assert run.faults == np.sum(run.status < 0) == 0
     # the valve saturates only in the initial transient (the first two samples here, the
     # errors z(0) being large at 20 kHz), never after it
-    assert np.all(run.status >= 0)
-    assert np.all(run.status[run.t > 1e-3] == 0)
+    names = simulate.status_names(compiled.lib, compiled.manifest.build("log").prefix)
+    assert {names[s] for s in run.status[run.t <= 1e-3]} <= {"OK", "SATURATED"}
+    assert {names[s] for s in run.status[run.t > 1e-3]} == {"OK"}
     assert np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.u))
 
 

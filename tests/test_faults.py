@@ -1,9 +1,9 @@
 """Fault handling of the generated C runtime: every status of init / step, case by case.
 
-The contract (the header of each build in generated/manifest.json): a negative status is an error, out->u is then the safe
-value 0 and the weights are untouched; SATURATED is a warning (u clipped, weights advanced);
-out->u and out->z are always finite. Each case runs on the double and the float build; the
-quadratic build (no barrier) only where it must behave differently.
+The contract (the header of each build of generated/manifest.json): a negative status is an
+error, out->u is then the safe value 0 and the weights are untouched; SATURATED is a warning (u
+clipped, weights advanced); out->u and out->z are always finite. Each case runs on the double
+and the float build; the quadratic build (no barrier) only where it must behave differently.
 """
 
 from __future__ import annotations
@@ -605,7 +605,9 @@ def test_init_accepts_u_max_zero_as_no_limit(api, cfg):
 
 
 INITIAL_WEIGHTS = [
-    (name, i) for name, size in (("W1_0", "N1"), ("W2_0", "N2")) for i in range(MANIFEST.sizes[size])
+    (name, i)
+    for name, size in (("W1_0", "N1"), ("W2_0", "N2"))
+    for i in range(MANIFEST.sizes[size])
 ]
 
 

@@ -55,20 +55,20 @@ def test_the_plant_receives_u_after_the_delay(cfg, clib, delay):
         np.testing.assert_allclose(x, tr.x[k + 1], rtol=1e-13, atol=1e-15)
 
 
-def test_a_delay_changes_the_run_and_ideal_is_the_plain_loop(cfg, clib):
-    ffi, lib = clib
+def test_a_delay_changes_the_run_and_ideal_is_the_plain_loop(cfg, compiled):
+    ffi, lib, m = compiled
     ideal = simulate.closed_loop(ffi, lib, cfg, duration=0.05, implementation=IDEAL)
     delayed = simulate.closed_loop(ffi, lib, cfg, duration=0.05)
     assert np.abs(ideal.x - delayed.x).max() > 0
     # the plain loop of ehs_sim.h (no model) is the ideal one
-    n, width = len(ideal.t), 13 + len(cfg.initial.W1) + len(cfg.initial.W2)
-    log, xmax = np.empty((n, width)), np.zeros(3)
+    n = len(ideal.t)
+    log, xmax = np.empty((n, m.log_width)), np.zeros(3)
     x = np.array(cfg.initial.x)
     c = simulate.new_controller(ffi, lib, cfg)
     lib.ehs_sim_run(c, ffi.new("double[]", param_values(cfg.plant)), ffi.from_buffer("double[]", x),
                     0, n, cfg.simulation.substeps, ffi.from_buffer("double[]", log),
                     ffi.from_buffer("double[]", xmax))  # fmt: skip
-    np.testing.assert_array_equal(log[:, 1:4], ideal.x)
+    np.testing.assert_array_equal(log[:, m.column("x")], ideal.x)
 
 
 def test_the_controller_sees_x1_through_the_encoder(cfg, clib):
@@ -110,6 +110,7 @@ def test_a_delay_the_configured_ts_cannot_take_is_caught(cfg, clib):
     assert not held and margin < 0
 
 
+@pytest.mark.slow
 def test_the_map_refuses_the_configured_ts_when_its_delay_breaks_it(cfg, clib, cffi_cache):
     """The map's requirement, on two grid points in this process (and the refinement between
     them): with one sample of delay 0.1 ms breaks, so a config asking 0.1 ms is refused."""

@@ -68,6 +68,7 @@ def test_cli_unknown_name_lists_the_names(capsys):
     assert "alpha9" in err and "alpha2" in err and "Xi" in err
 
 
+@pytest.mark.slow
 def test_derivation_document_is_written(tmp_path):
     out = tmp_path / "derivation.md"
     assert codegen_main(["inspect", "--out", str(tmp_path), "--config", CONFIG]) == 0

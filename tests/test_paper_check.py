@@ -27,6 +27,7 @@ def test_every_equation_13_to_52_has_a_row():
     assert numbers == set(range(13, 53))
 
 
+@pytest.mark.slow
 def test_exactly_the_expected_rows_differ(rows):
     assert {i for i, r in rows.items() if r.status == "differs"} == DIFFERING
     assert all(r.status == "consistent" for i, r in rows.items() if i not in DIFFERING)
@@ -36,6 +37,7 @@ def _residual(row) -> sp.Expr:
     return sp.sympify(row.evidence.removeprefix("printed - derived = "))
 
 
+@pytest.mark.slow
 def test_the_residuals_name_each_misprint(rows):
     a_yd2, yd3, a_W1_W1, a_W1_dW1, Xi, Xi_p, g, c3, k3, z3 = sp.symbols(
         "a_yd2 yd3 a_W1_W1 a_W1_dW1 Xi Xi_p g c3 k3 z3"
@@ -56,6 +58,7 @@ def test_a_wrong_printed_form_would_be_caught():
     assert row.status == "differs"
 
 
+@pytest.mark.slow
 def test_vocabulary_derivation_matches_the_compiled_graph(cfg):
     errors = pc.validate_against_graph(cfg, points.sample(cfg, 100, seed=4))
     assert max(errors.values()) <= tol.VOCABULARY_VS_GRAPH, errors
@@ -68,6 +71,7 @@ def test_numbers_against_physics_and_theory(cfg):
     assert status["Assumption 1"] == status["Table 1"] == "consistent"
 
 
+@pytest.mark.slow
 def test_printed_xi_sign_breaches_a_barrier_and_the_derived_law_does_not(sims):
     assert sims["derived"].status == "runs"
     assert sims["Xi sign as printed"].status == "fault"
@@ -146,6 +150,7 @@ def _numbers(cfg):
     return pc.check_numbers(raw, cfg)
 
 
+@pytest.mark.slow
 def test_every_misnaming_with_evidence_is_confirmed(cfg, rows, unit_result):
     text = pc.check_text(list(rows.values()), _claims(), _numbers(cfg), unit_result)
     assert not [r.note for r in text if r.status == "NOT confirmed"]
@@ -155,6 +160,7 @@ def test_every_misnaming_with_evidence_is_confirmed(cfg, rows, unit_result):
     assert status["sigma-inverse"] == "consistent"
 
 
+@pytest.mark.slow
 def test_a_misnaming_whose_evidence_fails_is_not_confirmed(cfg, rows, unit_result):
     entry = next(e for e in pc.load_text() if e["id"] == "x3-as-PL-in-7")
     wrong = dict(entry, confirm=["units_pass:(7)"])  # (7) as printed does not pass
@@ -173,6 +179,7 @@ def sims(cfg, tmp_path_factory):
     return {r.quantity: r for r in rows}
 
 
+@pytest.mark.slow
 def test_each_misprint_changes_u_and_the_derived_law_against_itself_does_not(sims):
     assert set(sims) == set(pc.VARIANTS)
     assert sims["derived"].delta_u == 0.0 and sims["derived"].delta_z1 == 0.0

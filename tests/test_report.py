@@ -9,6 +9,9 @@ import pytest
 from verify import constraints, lyapunov, report, simulate
 from verify import tolerances as tol
 
+# closed loops of a second and the Lyapunov analysis: seconds each
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def continuous(cfg, clib):

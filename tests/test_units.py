@@ -119,6 +119,7 @@ def test_the_radian_matters_only_where_table_1_needs_rad_1(result):
     assert result.equation("(2)").ok_angle and result.equation("Assumption 2 x3").ok_angle
 
 
+@pytest.mark.slow
 def test_a_planted_wrong_unit_in_the_table_is_caught(raw):
     bad = copy.deepcopy(raw)
     b = next(q for q in bad["quantity"] if q["symbol"] == "B")
@@ -128,6 +129,7 @@ def test_a_planted_wrong_unit_in_the_table_is_caught(raw):
     assert res.equation("(1)").ok  # B appears nowhere else in the model
 
 
+@pytest.mark.slow
 def test_a_planted_term_with_a_wrong_unit_is_caught(raw):
     bad = copy.deepcopy(raw)
     eq = next(e for e in bad["equation"] if e["id"] == "(6b)")

@@ -1604,6 +1604,10 @@ def _check_budget(v, name):
 
 NONZERO_BOXES = 500  # per divisor or sqrt argument: enough to prove each one here
 NONZERO_SAFETY_S = 60.0  # [s] a time limit per check that only a very slow machine reaches
+# The same for each direction of a sup search (B1, B2, sup|u|): paper.toml's sup|u| over
+# S & K converges in about 7600 boxes, both directions together.
+SUP_BOXES = 20_000
+SUP_SAFETY_S = 120.0
 
 
 def check_nonzero(
@@ -1739,10 +1743,13 @@ def prove(
         Fraction of the barrier widths. At 1 the log-barrier terms are unbounded: B2, sup|u|
         and the weight box are infinite there and the barrier denominators reach zero.
     seconds : float
-        Total wall-time budget [s]; each search gets a share of what is left (about 60 % goes
-        to sup|u|, the 16-dimensional one).
+        Wall-time shares [s]: each search gets a share of what is left (about 60 % goes to
+        sup|u|, the 16-dimensional one), but at least ``SUP_SAFETY_S`` (``NONZERO_SAFETY_S``
+        for the divisor checks): the gap ``rtol`` or the box budget ends a search, so that a
+        run does the same boxes on every machine, and the time only on a very slow one.
     max_boxes : int
-        Box budget of each search.
+        Box budget of each search (at most ``SUP_BOXES`` per direction of a sup search and
+        ``NONZERO_BOXES`` per check).
     rtol : float
         Relative gap [found, proven] at which a sup search stops (the checks use 10 rtol).
     batch : int
@@ -1782,7 +1789,9 @@ def prove(
     bounds: list[Bound] = []
 
     def sup_row(name, reg, symbol, note, key):
-        best, upper, up, dn = _sup_abs(comp, reg, name, budget(key), max_boxes, rtol, batch)
+        # as in check_nonzero: the box budget, not the time share, ends the search
+        seconds, boxes = max(budget(key), SUP_SAFETY_S), min(max_boxes, SUP_BOXES)
+        best, upper, up, dn = _sup_abs(comp, reg, name, seconds, boxes, rtol, batch)
         conv = up.converged and dn.converged
         reason = "" if conv else f" Stopped before the gap closed: {up.reason}; {dn.reason}."
         bounds.append(
@@ -2002,7 +2011,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.bounds", __doc__.split("\n")[0])
     ap.add_argument("--config", default="configs/paper.toml", help="scenario")
     ap.add_argument("--rho", type=float, default=0.95, help="fraction of each kb_i (0 < rho <= 1)")
-    ap.add_argument("--seconds", type=float, default=30.0, help="total time budget [s]")
+    ap.add_argument(
+        "--seconds",
+        type=float,
+        default=30.0,
+        help="time shares of the searches [s]; box budgets end them (see prove)",
+    )
     ap.add_argument("--max-boxes", type=int, default=200_000, help="box budget per search")
     ap.add_argument("--rtol", type=float, default=1e-3, help="relative gap to stop at")
     args = ap.parse_args(argv)

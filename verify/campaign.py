@@ -446,7 +446,10 @@ def main(argv: list[str] | None = None) -> int:
         )
     generated = args.generated.resolve()
     cache = host_build.default_cache()
-    host_build.build(generated, cache)  # once, before the workers load it
+    try:
+        host_build.build(generated, cache)  # once, before the workers load it
+    except host_build.BuildError as e:
+        raise cli.fail(str(e)) from None
     work = tasks(args.runs, args.seed, duration, args.config.resolve(), generated, cache)
     if args.only is not None:
         for i in args.only:
@@ -463,7 +466,7 @@ def main(argv: list[str] | None = None) -> int:
             workers = f"the Dask cluster at {args.scheduler}"
             results = run_campaign(work, client.get_executor(), _progress)
     else:
-        workers = f"{args.workers} local processes"
+        workers = f"{args.workers} local process{'es' if args.workers > 1 else ''}"
         with cf.ProcessPoolExecutor(args.workers) as ex:
             results = run_campaign(work, ex, _progress)
     wall = time.perf_counter() - t0

@@ -1139,7 +1139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.no_run:
         from verify import build, lyapunov, simulate
 
-        ffi, lib = build.build(args.generated)
+        try:
+            ffi, lib = build.build(args.generated)
+        except (ValueError, build.BuildError) as e:
+            raise cli.fail(str(e)) from None
         run = simulate.closed_loop(ffi, lib, cfg, continuous=True)
         ls = lyapunov.ideal_weights(cfg, run)
     print(table(compute(cfg, least_squares=ls)))

@@ -320,6 +320,7 @@ def meets(core: str, cycles: float, rate: float) -> str:
 
 def markdown(cfg, tc, results, loops, ts_max, ts_source, analysis, replay_seconds) -> str:
     m4f = next(r for r in results if r.core == "cortex-m4f" and r.build == "float")
+    stem = next(r for r in results if r.build == "double").stack_static.path[0][: -len("_step")]
     required = 1.0 / ts_max
     delay = cfg.implementation.delay
     rate = CLOCK_HZ / m4f.cost.cycles_estimate
@@ -338,7 +339,7 @@ def markdown(cfg, tc, results, loops, ts_max, ts_source, analysis, replay_second
         "semihosting for I/O.",
         f"- Replayed sequence: the host closed loop's first {replay_seconds:g} s "
         f"({int(round(replay_seconds / cfg.controller.Ts))} samples of x, y_d) through "
-        "`ehs_ctrl[_f32]_step` with the compiled defaults; compared with the host's double "
+        f"`{stem}[_f32]_step` with the compiled defaults; compared with the host's double "
         "build stepping the very same inputs.",
         "",
         "## Rate",
@@ -524,6 +525,11 @@ def main(argv: list[str] | None = None) -> int:
         analysis = static_analysis.run(generated)
     except cross.ToolMissing as e:
         raise cli.fail(f"make firmware: {e}") from None
+    except host_build.BuildError as e:  # the host side of the comparison: as in verify
+        raise cli.fail(str(e)) from None
+    except (cross.CrossError, qemu.EmulatorError) as e:  # a check of the target failed
+        print(f"FAILED: {e}", file=sys.stderr)
+        return 1
     ts_max, ts_source = required_ts(cfg, generated, work, t0, args.report)
     text = markdown(cfg, tc, results, loops, ts_max, ts_source, analysis, args.replay_seconds)
     out = args.out / "firmware.md"
