@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 from codegen import backstepping, config, emit, inspect, manifest, scenario
@@ -65,35 +64,33 @@ def main(argv: list[str] | None = None) -> int:
         cfg = scenario.load(args.config)
         if args.command == "inspect":
             return _inspect(cfg, args)
-        files = emit.render(cfg, prefix=args.prefix)
+        prefix = args.prefix
+        if args.command == "check" and prefix == emit.DEFAULT_PREFIX:
+            try:  # a --prefix folder is checked with its own prefix
+                prefix = manifest.load(args.out).build("log").prefix.rstrip("_")
+            except manifest.StaleError:
+                pass
+        files = emit.render(cfg, prefix=prefix)
         if args.command == "generate":
             written = emit.write(files, args.out)
             for path in written:
                 print(f"wrote {path}")
             print(
-                f"{args.out}: {len(written)} files from {args.config} (config sha256"
-                f" {cfg.digest()[:16]}, prefix {args.prefix})"
+                f"{args.out}: {len(written)} files from {args.config} (sha256 of the values the"
+                f" C depends on {manifest.c_digest(cfg)[:16]}, prefix {prefix})"
             )
             return 0
-        with tempfile.TemporaryDirectory() as tmp:
-            emit.write(files, Path(tmp))
-            stale = [
-                n
-                for n in files
-                if not (args.out / n).is_file()
-                or not manifest.same_file(
-                    n, (args.out / n).read_bytes(), (Path(tmp) / n).read_bytes()
-                )
-            ]
-            extra = sorted(
-                p.name for p in args.out.glob("*") if p.is_file() and p.name not in files
-            )
+        stale, extra = emit.differences(cfg, args.out, prefix)
         for n in stale:
             print(f"{args.out / n}: differs from what {args.config} generates", file=sys.stderr)
         for n in extra:
             print(f"{args.out / n}: not produced by the generator", file=sys.stderr)
         if stale or extra:
-            print("generated/ is stale: run `make generate` and commit the result", file=sys.stderr)
+            print(
+                f"{args.out} is stale: {manifest.fix_command(args.out, args.config)}"
+                " and commit the result",
+                file=sys.stderr,
+            )
             return 1
         print(f"{args.out}: {len(files)} files match {args.config}")
         return 0

@@ -381,6 +381,51 @@ def render(
     return dict(sorted(files.items()))
 
 
+def differences(
+    cfg: Config, folder: Path, prefix: str = DEFAULT_PREFIX, comparison: str = "quadratic"
+) -> tuple[list[str], list[str]]:
+    """(stale, extra): the files of ``folder`` that differ from what ``cfg`` renders (or are
+    missing), and the files in it the generator does not write. The manifest's verification
+    digest may differ (see codegen.manifest.same_file)."""
+    folder = Path(folder)
+    files = render(cfg, prefix=prefix, comparison=comparison)
+    stale = []
+    for name, text in files.items():
+        try:
+            ok = manifest.same_file(name, (folder / name).read_bytes(), text.encode())
+        except OSError:
+            ok = False
+        if not ok:
+            stale.append(name)
+    extra = sorted(p.name for p in folder.glob("*") if p.is_file() and p.name not in files)
+    return stale, extra
+
+
+def require_current(
+    folder: Path, cfg: Config, config_path: str | Path | None = None
+) -> manifest.Manifest:
+    """:func:`codegen.manifest.require`, then every file rendered again from ``cfg`` (with the
+    manifest's prefix) and compared byte for byte: a manifest edited to agree with edited or
+    mixed files, or a generated/ of another generator revision, is refused too."""
+    m = manifest.require(folder, cfg, config_path)
+    given = str(config_path) if config_path is not None else f"{cfg.name}.toml"
+    try:
+        prefix = m.build("log").prefix.rstrip("_")
+        stale, _ = differences(cfg, folder, prefix, m.build("quadratic").barrier)
+    except (ValueError, KeyError) as e:  # a manifest no generate run writes
+        raise manifest.StaleError(
+            f"{Path(folder) / manifest.NAME}: not what {given} generates ({e}):"
+            f" {manifest.fix_command(folder, given)}"
+        ) from None
+    if stale:
+        more = f" (and {len(stale) - 1} more)" if len(stale) > 1 else ""
+        raise manifest.StaleError(
+            f"{Path(folder) / stale[0]}{more}: differs from what {given} generates with this"
+            f" generator: {manifest.fix_command(folder, given)}"
+        )
+    return m
+
+
 def write(files: dict[str, str], out_dir: Path) -> list[Path]:
     """Write rendered files into out_dir; each lands whole or not at all (temp file + rename)."""
     out_dir = Path(out_dir)

@@ -13,13 +13,36 @@ from typing import NamedTuple
 
 import pytest
 
-from codegen import config, manifest, scenario
+from codegen import config, emit, manifest, scenario
 from verify import build
 
 REPO = Path(__file__).resolve().parents[1]
 GENERATED = REPO / "generated"
-# Read at collection, as the build matrix parametrises tests by it.
-MANIFEST = manifest.load(GENERATED)
+PAPER = REPO / "configs" / "paper.toml"
+
+
+def _guard() -> str | None:
+    """Why generated/ cannot be tested (it must hold the C of configs/paper.toml: the tests'
+    numbers are that scenario's), as the guard's one line; None if it can."""
+    try:
+        emit.require_current(GENERATED, scenario.load(PAPER), "configs/paper.toml")
+    except ValueError as e:
+        return f"error: {e}"
+    return None
+
+
+def pytest_configure(config) -> None:
+    problem = _guard()
+    if problem is not None:
+        pytest.exit(problem, returncode=2)  # before any test module is collected
+
+
+# Read at collection, as the build matrix parametrises tests by it (None: pytest_configure
+# has stopped the session already).
+try:
+    MANIFEST = manifest.load(GENERATED)
+except manifest.StaleError:
+    MANIFEST = None
 IN_CI = os.environ.get("CI", "").lower() == "true"
 
 

@@ -41,6 +41,7 @@ def _task(cfg, cffi_cache, variant):
     return ablation.Task(cfg, variant, ablation.Scenario(), libs, str(cffi_cache))
 
 
+@pytest.mark.slow
 def test_each_variant_does_what_its_name_says(cfg, clib, cffi_cache):
     """Through the ablation's own path: networks off runs on W = 0 throughout, adaptation off
     on W(0) throughout, the derived controller adapts."""

@@ -8,7 +8,7 @@ import shutil
 
 import pytest
 
-from codegen import manifest
+from codegen import emit, manifest
 from conftest import MANIFEST, REPO
 from verify import build
 from verify.__main__ import main as verify_main
@@ -96,9 +96,11 @@ def test_verify_writes_the_report_and_passes(tmp_path, capsys, cffi_cache):
 
 
 @pytest.mark.slow
-def test_verify_fails_when_the_c_disagrees(tmp_path, capsys, cffi_cache):
-    """A gain wrong in the C, as a generator bug would print it (the manifest agrees with the
-    file, so the guard lets it through): the back-to-back checks must catch it."""
+def test_verify_fails_when_the_c_disagrees(tmp_path, capsys, cffi_cache, monkeypatch):
+    """A gain wrong in the C, as a generator bug would print it: the manifest agrees with the
+    file, and rendering again would print the same bug, so the guard's re-rendering is
+    replaced by its manifest check alone. The back-to-back checks must catch it."""
+    monkeypatch.setattr(emit, "require_current", manifest.require)
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
     m = manifest.load(gen)

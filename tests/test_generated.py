@@ -107,6 +107,7 @@ def test_float_build_calls_only_float_math(build, tmp_path):
     assert undefined <= FLOAT_MATH, undefined - FLOAT_MATH
 
 
+@pytest.mark.slow
 def test_all_builds_link_into_one_program(tmp_path):
     """Every header of the manifest in one unit, every build initialised from its defaults:
     the program exits 1 if an init does not return its build's OK."""

@@ -54,6 +54,9 @@ def _offset_patterns(m: manifest.Manifest) -> tuple[re.Pattern, ...]:
 
 
 OFFSETS = _offset_patterns(MANIFEST)
+# An entry of the kernel parameter vector indexed by a number (c->k with a literal index):
+# the index enum <PREFIX>K_* of each header, or codegen.parameters.KERNEL, names them.
+KERNEL_INDEX = re.compile(r"(?<![\w\"'])k\s*\[\s*\d+\s*\]")
 
 
 def findings(text: str) -> list[tuple[int, str, str]]:
@@ -64,6 +67,8 @@ def findings(text: str) -> list[tuple[int, str, str]]:
             found.append((k, "build prefix", line.strip()))
         if any(p.search(line) for p in OFFSETS):
             found.append((k, "log offset", line.strip()))
+        if KERNEL_INDEX.search(line):
+            found.append((k, "kernel parameter index", line.strip()))
     return found
 
 
@@ -91,10 +96,13 @@ def test_the_scan_flags_what_it_forbids():
         f"status = log[:, {status}]",
         f"x = log[:, {x}:{x + 3}]",
         f"const double *W1 = row + {w1};",
+        "c.k" + "[2] *= 1.01",  # split: this file is scanned too
+        "if (!((fabs(in->x[2]) * c->k" + "[12]) < c->k" + "[11])) {",
     ]
     for line in planted:
         assert findings(line), line
-    clean = ["row[EHS_LOG_W1 + i]", 'log[:, m.column("W1")]', "r = rows + 7 * (k % m)"]
+    clean = ["row[EHS_LOG_W1 + i]", 'log[:, m.column("W1")]', "r = rows + 7 * (k % m)",
+             'f"{k[3:]} {v}"', "c->k[EHS_K_PS]"]  # fmt: skip
     assert not [line for line in clean if findings(line)]
 
 
@@ -209,6 +217,13 @@ def test_codegen_modules_import_without_a_cycle():
     codegen = {m: e for m, e in codegen.items() if m.split(".")[0] == "codegen"}
     assert len(codegen) >= 10 and any(codegen.values())
     assert cycles(codegen) == []
+
+
+def test_no_module_of_codegen_or_verify_imports_in_a_cycle():
+    """The whole house, function-level imports included: config -> codegen -> verify."""
+    edges = graph()
+    assert {m.split(".")[0] for m in edges} >= {"codegen", "verify"}
+    assert cycles(edges) == []
 
 
 def entry_points(modules=MODULES, read=lambda p: p.read_text()) -> set[str]:
@@ -370,8 +385,8 @@ def test_the_other_prefix_closes_the_loop_like_the_default(pump, compiled, cfg):
 
 # ---------------------------------------------------------------------------------------------
 # (d) The guard: generated/ from another config is refused (exit 2, one line naming both configs
-# and `make generate`, no traceback, nothing written); verification-only values do not make it
-# stale; a hand-edited file does.
+# and the command that regenerates it, no traceback, nothing written); verification-only values
+# do not make it stale; a hand-edited file does.
 
 
 def rbf_sections(n: int, kc2: float, kc3: float) -> str:
@@ -435,7 +450,12 @@ def refused(module: str, generated: Path, tmp_path: Path, *extra: str) -> str:
 
 
 def names_both(line: str, name: str) -> bool:
-    return f"{name}.toml" in line and str(PAPER) in line and "make generate" in line
+    return f"{name}.toml" in line and str(PAPER) in line and names_the_fix(line)
+
+
+def names_the_fix(message: str) -> bool:
+    """`make generate CONFIG=...` for generated/, `python -m codegen generate ...` elsewhere."""
+    return "make generate" in message or "python -m codegen generate" in message
 
 
 @pytest.mark.slow
@@ -445,9 +465,18 @@ def test_verify_refuses_a_generated_from_another_config(other, tmp_path, name):
     assert names_both(line, name), line
 
 
+SLOW_TO_IMPORT = pytest.mark.slow  # a second or two of imports before the guard runs
+
+
 @pytest.mark.parametrize(
     "module",
-    ["verify.firmware", "verify.campaign", "verify.bench", "verify.sampling", "verify.fuzz"],
+    [
+        "verify.firmware",
+        pytest.param("verify.campaign", marks=SLOW_TO_IMPORT),
+        pytest.param("verify.bench", marks=SLOW_TO_IMPORT),
+        "verify.sampling",
+        "verify.fuzz",
+    ],
 )
 def test_every_command_refuses_a_generated_from_another_config(other, tmp_path, module):
     line = refused(module, other["seven_nodes"], tmp_path)
@@ -523,7 +552,7 @@ def test_a_hand_edited_file_is_refused(copy, cfg, role):
         fh.write("/* hand edit */\n")
     with pytest.raises(manifest.StaleError, match="changed since it was generated") as e:
         manifest.require(copy, cfg, PAPER)
-    assert str(source) in str(e.value) and "make generate" in str(e.value)
+    assert str(source) in str(e.value) and names_the_fix(str(e.value))
 
 
 def test_a_missing_file_or_manifest_is_refused(copy, cfg):

@@ -42,7 +42,7 @@ def test_lyapunov_check_fails_for_a_wrong_law(cfg, clib):
     judges the u the controller applied, no longer matches the derivation."""
     ffi, lib = clib
     c = simulate.new_controller(ffi, lib, cfg)
-    c.k[2] *= 1.01
+    c.k[getattr(lib, f"{simulate.prefix_of(lib).upper()}K_C3")] *= 1.01
     tr = simulate.closed_loop(ffi, lib, cfg, duration=0.2, continuous=True, controller=c)
     A = lyapunov.analyse(ffi, lib, cfg, tr)
     assert np.abs(A.identity).max() > 10 * tol.LYAPUNOV_IDENTITY * np.abs(A.Vdot).max()

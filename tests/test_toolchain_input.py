@@ -73,6 +73,7 @@ def test_prefix_must_be_a_short_c_identifier(prefix, tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_custom_prefix_builds_and_links_beside_the_default(tmp_path):
     gcc = require_tool("gcc")
     nm = require_tool("nm")

@@ -36,7 +36,7 @@ from codegen import emit, manifest
 from codegen.config import Config
 from codegen.plant import param_values
 from verify import build, cli, simulate
-from verify.campaign import initial_state
+from verify.constraints import initial_state
 from verify.reference import reference_signal
 
 SETTLE = 1.0  # [s] tracking error is judged after the initial transient

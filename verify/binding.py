@@ -61,8 +61,6 @@ def write(m: Manifest, cache: str | Path) -> Path:
     return folder
 
 
-def include_dir(generated: str | Path, cache: str | Path | None = None) -> Path:
-    """The binding folder for the generated/ at ``generated`` (in the build cache)."""
-    from verify.build import default_cache  # late: build imports this module
-
-    return write(manifest.load(generated), cache or default_cache())
+def include_dir(generated: str | Path, cache: str | Path) -> Path:
+    """The binding folder for the generated/ at ``generated``, in ``cache``."""
+    return write(manifest.load(generated), cache)

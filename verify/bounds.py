@@ -742,7 +742,7 @@ class Composed:
     _cache: dict = field(default_factory=dict, repr=False)
 
     def function(self, names: tuple[str, ...] | None = None) -> ca.Function:
-        """(vars[n_vars], k[13]) -> the named outputs stacked (all by default)."""
+        """(vars[n_vars], k[NK]) -> the named outputs stacked (all by default)."""
         names = names or self.outputs
         ex = [self.exprs[self.outputs.index(n)] for n in names]
         return ca.Function("bounds_value", [self.V, self.K], [ca.vertcat(*ex)], ["v", "k"], ["y"])

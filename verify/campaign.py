@@ -38,8 +38,7 @@ from codegen import config, scenario
 from codegen.plant import param_values
 from verify import build as host_build
 from verify import cli, constraints, simulate
-from verify.reference import controller as reference_controller
-from verify.reference import reference_signal
+from verify.constraints import initial_state
 
 KINDS = (
     "plant mismatch",
@@ -122,21 +121,6 @@ def _config(path: str) -> config.Config:
     if path not in _CONFIGS:
         _CONFIGS[path] = scenario.load(path)
     return _CONFIGS[path]
-
-
-def initial_state(cfg: config.Config, z_fraction) -> np.ndarray:
-    """x(0) whose errors are z_i(0) = z_fraction_i * kb_i at y_d(0) and the initial weights
-    (x1 = y_d + z1, x2 = alpha1 + z2, x3 = alpha2 + z3); None if some |x_i(0)| >= kc_i."""
-    yd = np.asarray(reference_signal(cfg, 0.0), dtype=float)
-    kb, kc = np.asarray(cfg.controller.kb), np.asarray(cfg.kc)
-    W1, W2 = cfg.initial.W1, cfg.initial.W2
-    z = np.asarray(z_fraction, dtype=float) * kb
-    x1 = yd[0] + z[0]
-    a1 = float(reference_controller(cfg, [x1, 0.0, 0.0], yd, W1, W2)["alpha1"])
-    x2 = a1 + z[1]
-    a2 = float(reference_controller(cfg, [x1, x2, 0.0], yd, W1, W2)["alpha2"])
-    x = np.array([x1, x2, a2 + z[2]])
-    return x if np.all(np.abs(x) < kc) else None
 
 
 def _initial_state(cfg, rng, spread: Spread) -> tuple[np.ndarray, dict]:

@@ -14,7 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-from codegen import manifest, scenario
+from codegen import emit, scenario
 from codegen.config import Config
 from codegen.manifest import Manifest
 
@@ -32,7 +32,7 @@ def load(config: str | Path, generated: str | Path) -> tuple[Config, Manifest]:
     of that scenario; else exit 2 naming both and the command that fixes it."""
     try:
         cfg = scenario.load(config)
-        return cfg, manifest.require(generated, cfg, config)
+        return cfg, emit.require_current(generated, cfg, config)
     except ValueError as e:  # ConfigError and StaleError: the message says what and how
         raise fail(str(e)) from None
 

@@ -68,6 +68,7 @@ from scipy.optimize import nnls
 
 from codegen.config import Config, Rbf1, Rbf2
 from codegen.plant import Model, param_values
+from codegen.rbf import basis1, basis2
 
 # Cells of the grid over [-kc2, kc2] for network 1 (phi1 has a tanh(x2/0.002) corner near
 # x2 = 0: its curvature ~1e7 needs cells ~1e-4 wide to keep h^2/8 |phi1''| near 0.01).
@@ -970,7 +971,7 @@ def compute(
     cfg : Config
     least_squares : (W1 (r1,), W2 (r2,)), optional
         Weights to compare with, e.g. the least-squares fit over a run's visited states
-        (``verify.lyapunov.ideal_weights``); reported as the choice "least_squares".
+        (:func:`ideal_weights`); reported as the choice "least_squares".
     cells1, cells2 : int, (int, int)
         Grid cells of network 1's and network 2's box (see :data:`CELLS1`, :data:`CELLS2`).
     node_counts : sequence of int
@@ -1116,6 +1117,21 @@ def table(K: Constants) -> str:
     return "\n".join(lines)
 
 
+def ideal_weights(cfg: Config, tr) -> tuple[np.ndarray, np.ndarray]:
+    """W1*, W2*: least-squares fits of phi1(x2), phi2(x2, x3) over the samples of ``tr`` (a
+    ``verify.simulate.Trajectory``): the choice "least_squares" of :func:`compute`."""
+    model = Model()
+    x2, x3 = ca.SX.sym("x2"), ca.SX.sym("x3")
+    S = ca.Function("S", [x2, x3], [basis1(x2, cfg.rbf1), basis2(x2, x3, cfg.rbf2)])
+    n = len(tr.t)
+    S1, S2 = (np.asarray(m).T for m in S.map(n)(tr.x[:, 1], tr.x[:, 2]))
+    phi = model.uncertainties().map(n)(tr.x.T, tr.t, np.asarray(param_values(cfg.plant)))
+    phi1, phi2 = np.asarray(phi[0]).ravel(), np.asarray(phi[1]).ravel()
+    W1s = np.linalg.lstsq(S1, phi1, rcond=None)[0]
+    W2s = np.linalg.lstsq(S2, phi2, rcond=None)[0]
+    return W1s, W2s
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m verify.constants --config configs/paper.toml [--no-run]``: print the table.
 
@@ -1137,14 +1153,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg, _ = cli.load(args.config, args.generated)
     ls = None
     if not args.no_run:
-        from verify import build, lyapunov, simulate
+        from verify import build, simulate
 
         try:
             ffi, lib = build.build(args.generated)
         except (ValueError, build.BuildError) as e:
             raise cli.fail(str(e)) from None
         run = simulate.closed_loop(ffi, lib, cfg, continuous=True)
-        ls = lyapunov.ideal_weights(cfg, run)
+        ls = ideal_weights(cfg, run)
     print(table(compute(cfg, least_squares=ls)))
     return 0
 

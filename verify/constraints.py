@@ -13,6 +13,8 @@ import math
 import numpy as np
 
 from codegen.config import Config
+from verify.reference import controller as reference_controller
+from verify.reference import reference_signal
 from verify.simulate import Trajectory
 
 PLANT_STEP = 1e-5  # [s] the longest RK4 step of the plant in every run, whatever Ts
@@ -63,3 +65,18 @@ def constraints_held(cfg: Config, tr: Trajectory, until_fault: bool = False) -> 
         return False, -math.inf
     margin = float(1 - max(rx.max(), rz.max()))
     return bool(tr.faults == 0 and margin > 0), margin
+
+
+def initial_state(cfg: Config, z_fraction) -> np.ndarray:
+    """x(0) whose errors are z_i(0) = z_fraction_i * kb_i at y_d(0) and the initial weights
+    (x1 = y_d + z1, x2 = alpha1 + z2, x3 = alpha2 + z3); None if some |x_i(0)| >= kc_i."""
+    yd = np.asarray(reference_signal(cfg, 0.0), dtype=float)
+    kb, kc = np.asarray(cfg.controller.kb), np.asarray(cfg.kc)
+    W1, W2 = cfg.initial.W1, cfg.initial.W2
+    z = np.asarray(z_fraction, dtype=float) * kb
+    x1 = yd[0] + z[0]
+    a1 = float(reference_controller(cfg, [x1, 0.0, 0.0], yd, W1, W2)["alpha1"])
+    x2 = a1 + z[1]
+    a2 = float(reference_controller(cfg, [x1, x2, 0.0], yd, W1, W2)["alpha2"])
+    x = np.array([x1, x2, a2 + z[2]])
+    return x if np.all(np.abs(x) < kc) else None

@@ -136,7 +136,7 @@ class Toolchain:
         obj = out_dir / f"{src.stem}.o"
         cmd = [
             self.gcc, *core.cflags, *STRICT, "-fstack-usage", "-fcallgraph-info=su", *defines,
-            "-I", str(generated), "-I", str(binding.include_dir(generated)),
+            "-I", str(generated), "-I", str(binding.include_dir(generated, out_dir)),
             "-I", str(FIRMWARE_SRC), "-I", str(SIM_SRC), "-c", str(src), "-o", str(obj),
         ]  # fmt: skip
         self._run(cmd, f"arm-none-eabi-gcc ({core.name}) {src.name}")

@@ -46,7 +46,7 @@ def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [
         clang, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", *flags, *defines,
-        "-I", str(generated), "-I", str(binding.include_dir(generated)),
+        "-I", str(generated), "-I", str(binding.include_dir(generated, out.parent)),
         "-I", str(FIRMWARE_SRC), str(FUZZ_SRC), str(generated / entry.source),
         str(generated / manifest.load(generated).plant["source"]), "-lm", "-o", str(out),
     ]  # fmt: skip

@@ -26,17 +26,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from codegen import lyapunov as symbolic
 from codegen.backstepping import DERIVED, Form, derive
 from codegen.config import Config
 from codegen.parameters import kernel_params
-from codegen.plant import Model, param_values
-from codegen.rbf import basis1, basis2
 from verify import constants
-from verify.constants import IMPLIED_BY_IDENTITY, Constants
+from verify.constants import IMPLIED_BY_IDENTITY, Constants, ideal_weights
 from verify.points import Points
 from verify.simulate import Trajectory
 
@@ -73,20 +70,6 @@ def margins(
     out = f(pts.x.T, pts.yd.T, pts.W1.T, pts.W2.T, *W_star, k, t, u)
     named = dict(zip(symbolic.OUTPUTS, (np.asarray(v).ravel() for v in out), strict=True))
     return named["Vdot"], named["margin37"], named["identity"]
-
-
-def ideal_weights(cfg: Config, tr: Trajectory) -> tuple[np.ndarray, np.ndarray]:
-    """W1*, W2*: least-squares fits of phi1(x2), phi2(x2, x3) over the trajectory's samples."""
-    model = Model()
-    x2, x3 = ca.SX.sym("x2"), ca.SX.sym("x3")
-    S = ca.Function("S", [x2, x3], [basis1(x2, cfg.rbf1), basis2(x2, x3, cfg.rbf2)])
-    n = len(tr.t)
-    S1, S2 = (np.asarray(m).T for m in S.map(n)(tr.x[:, 1], tr.x[:, 2]))
-    phi = model.uncertainties().map(n)(tr.x.T, tr.t, np.asarray(param_values(cfg.plant)))
-    phi1, phi2 = np.asarray(phi[0]).ravel(), np.asarray(phi[1]).ravel()
-    W1s = np.linalg.lstsq(S1, phi1, rcond=None)[0]
-    W2s = np.linalg.lstsq(S2, phi2, rcond=None)[0]
-    return W1s, W2s
 
 
 @dataclass(frozen=True)

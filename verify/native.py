@@ -23,7 +23,7 @@ def build_replay(generated: Path, out: Path, build: str, extra: tuple[str, ...] 
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [
         compiler(), *STRICT, *defines, *extra, "-g",
-        "-I", str(generated), "-I", str(binding.include_dir(generated)),
+        "-I", str(generated), "-I", str(binding.include_dir(generated, out.parent)),
         "-I", str(FIRMWARE_SRC), "-I", str(SIM_SRC),
         str(FIRMWARE_SRC / "replay.c"), str(FIRMWARE_SRC / "host_io.c"),
         str(generated / entry.source), "-lm", "-o", str(out),
