@@ -41,6 +41,7 @@ help:
 	@echo "make lint             ruff check and ruff format --check"
 
 $(STAMP): pyproject.toml
+	@echo "setting up .venv: the pinned Python packages of pyproject.toml (first run: 1-3 min)"
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	@touch $(STAMP)

@@ -71,10 +71,18 @@ def main(argv: list[str] | None = None) -> int:
             except manifest.StaleError:
                 pass
         files = emit.render(cfg, prefix=prefix)
+        try:
+            before = manifest.load(args.out)
+        except manifest.StaleError:
+            before = None
         if args.command == "generate":
             written = emit.write(files, args.out)
             for path in written:
                 print(f"wrote {path}")
+            # what the previous generate wrote and this one does not (another --prefix)
+            for name in sorted(set(before.files) - set(files)) if before else ():
+                (args.out / name).unlink(missing_ok=True)
+                print(f"removed {args.out / name} (written by the previous generate only)")
             print(
                 f"{args.out}: {len(written)} files from {args.config} (sha256 of the values the"
                 f" C depends on {manifest.c_digest(cfg)[:16]}, prefix {prefix})"
@@ -86,9 +94,12 @@ def main(argv: list[str] | None = None) -> int:
         for n in extra:
             print(f"{args.out / n}: not produced by the generator", file=sys.stderr)
         if stale or extra:
+            held = before.config.get("name") if before else None
+            if held and held != f"{cfg.name}.toml":
+                print(f"{args.out} holds the C of {held}, not of {args.config}", file=sys.stderr)
             print(
                 f"{args.out} is stale: {manifest.fix_command(args.out, args.config)}"
-                " and commit the result",
+                " (and commit the result, if it is the repository's generated/)",
                 file=sys.stderr,
             )
             return 1

@@ -434,7 +434,11 @@ def main(argv: list[str] | None = None) -> int:
     print("recording the input sequence ...", file=sys.stderr, flush=True)
     rows_in = recorded(cfg, ffi, lib)
     print("controller step ...", file=sys.stderr, flush=True)
-    rows = step_rows(cfg, ffi, lib, rows_in, args.repeats)
+    try:
+        rows = step_rows(cfg, ffi, lib, rows_in, args.repeats)
+    except RuntimeError as e:  # the controller faults on its own closed loop: nothing to time
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     print("callgrind ...", file=sys.stderr, flush=True)
     instr = callgrind_rows(cfg, generated, rows_in)
     ops = operation_table(cfg)

@@ -194,33 +194,49 @@ def _lyapunov_figure(cfg: Config, rep: Report) -> bytes:
 
 
 def render(cfg: Config, rep: Report) -> dict[str, bytes]:
-    """{file name: PNG bytes} for every figure of the report."""
+    """{file name: PNG bytes} for every figure of the report. A figure whose data cannot be
+    drawn (a run that diverged to Inf or NaN) becomes a panel that says so: the report, with
+    its failed checks, is still written."""
     blf = {"BLF controller": rep.runs["zoh"]}
-    figs = {
-        "fig03_x1.png": _state_figure(cfg, blf, 0, "Fig. 3: $x_1$ against $y_d$", error=True),
-        "fig04_x2.png": _state_figure(cfg, blf, 1, "Fig. 4: $x_2$ against $\\dot y_d$"),
-        "fig05_x3.png": _state_figure(cfg, blf, 2, "Fig. 5: $x_3$"),
-        "fig06_u.png": _u_figure(blf, "Fig. 6: valve voltage u", cfg.controller.u_max),
-        "fig07_weights.png": _weights_figure(rep, "Fig. 7: norms of the NN weights"),
-    }
     quad = _quad_runs(rep)
     q = "quadratic Lyapunov functions (without state constraints)"
-    figs["fig08_quad_x1.png"] = _state_figure(
-        cfg, quad, 0, f"Fig. 8: $x_1$ against $y_d$, {q}", error=True
-    )
-    figs["fig09_quad_x2.png"] = _state_figure(
-        cfg, quad, 1, f"Fig. 9: $x_2$ against $\\dot y_d$, {q}"
-    )
-    figs["fig10_quad_x3.png"] = _state_figure(cfg, quad, 2, f"Fig. 10: $x_3$, {q}")
-    figs["fig11_quad_u.png"] = _u_figure(
-        quad, f"Fig. 11: valve voltage u, {q}", cfg.controller.u_max
-    )
-    figs["lyapunov.png"] = _lyapunov_figure(cfg, rep)
+    draw = {
+        "fig03_x1.png": lambda: _state_figure(
+            cfg, blf, 0, "Fig. 3: $x_1$ against $y_d$", error=True
+        ),
+        "fig04_x2.png": lambda: _state_figure(cfg, blf, 1, "Fig. 4: $x_2$ against $\\dot y_d$"),
+        "fig05_x3.png": lambda: _state_figure(cfg, blf, 2, "Fig. 5: $x_3$"),
+        "fig06_u.png": lambda: _u_figure(blf, "Fig. 6: valve voltage u", cfg.controller.u_max),
+        "fig07_weights.png": lambda: _weights_figure(rep, "Fig. 7: norms of the NN weights"),
+        "fig08_quad_x1.png": lambda: _state_figure(
+            cfg, quad, 0, f"Fig. 8: $x_1$ against $y_d$, {q}", error=True
+        ),
+        "fig09_quad_x2.png": lambda: _state_figure(
+            cfg, quad, 1, f"Fig. 9: $x_2$ against $\\dot y_d$, {q}"
+        ),
+        "fig10_quad_x3.png": lambda: _state_figure(cfg, quad, 2, f"Fig. 10: $x_3$, {q}"),
+        "fig11_quad_u.png": lambda: _u_figure(
+            quad, f"Fig. 11: valve voltage u, {q}", cfg.controller.u_max
+        ),
+        "lyapunov.png": lambda: _lyapunov_figure(cfg, rep),
+    }
     if rep.ts_map is not None:
-        figs["ts_map.png"] = _ts_map_figure(cfg, rep.ts_map)
+        draw["ts_map.png"] = lambda: _ts_map_figure(cfg, rep.ts_map)
     if rep.ablation:
-        figs["ablation.png"] = _ablation_figure(cfg, rep)
-    return figs
+        draw["ablation.png"] = lambda: _ablation_figure(cfg, rep)
+    return {name: _drawn(name, fn) for name, fn in draw.items()}
+
+
+def _drawn(name: str, fn) -> bytes:
+    try:
+        return fn()
+    except (ValueError, OverflowError, FloatingPointError) as e:
+        plt.close("all")
+        fig, ax = plt.subplots(figsize=(7.5, 1.6), layout="constrained")
+        ax.axis("off")
+        ax.text(0.5, 0.5, f"{name}: not drawn, its data are not finite ({e})", ha="center",
+                va="center", fontsize=9, wrap=True)  # fmt: skip
+        return _png(fig)
 
 
 def _quad_runs(rep: Report) -> dict:
