@@ -23,7 +23,7 @@ help:
 	@echo "make test-fast        the suite less its slow tests and those needing a tool other than gcc"
 	@echo "                      (markers: pyproject.toml); under a minute"
 	@echo "make verify           every check of the compiled C: references, closed loop with delay,"
-	@echo "                      Lyapunov constants, proven bounds, sample-time map, ablations (~3 min):"
+	@echo "                      Lyapunov constants, proven bounds, sample-time map, ablations (3-5 min):"
 	@echo "                      build/report/ (VERIFY_FLAGS=--quick: a smoke run; python -m verify --help)"
 	@echo "make map              the sample-time map over all four plants (prints; python -m verify.sampling)"
 	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU (~2 min): build/firmware/"
