@@ -827,3 +827,22 @@ def test_law_rejects_nonfinite_weights(api, cfg):
     law = getattr(api.lib, f"{api.build.prefix}law")
     assert law(c, api.new_input(x, yd), W1, W2, out, dW1, dW2) == api.code("ERR_NONFINITE")
     assert out.u == 0.0 and list(dW1) == [0.0] * len(W1)
+
+
+def test_law_zeroes_the_rates_on_every_error_even_err_param(api, cfg):
+    """The header: dW1, dW2 are zero on any error, ERR_PARAM included (arrays filled with NaN
+    first, so that an unwritten output shows)."""
+    ffi, law = api.ffi, getattr(api.lib, f"{api.build.prefix}law")
+    real = f"{api.build.prefix}real[]"
+    x, yd = nominal(cfg)
+    W1, W2 = ffi.new(real, list(cfg.initial.W1)), ffi.new(real, list(cfg.initial.W2))
+    not_ready = ffi.new(f"{api.build.prefix}t *")  # zeroed: never initialised
+    calls = {
+        "instance not initialised": (not_ready, api.new_input(x, yd), api.new_output()),
+        "input NULL": (api.new(cfg), ffi.NULL, api.new_output()),
+        "output NULL": (api.new(cfg), api.new_input(x, yd), ffi.NULL),
+    }
+    for what, (c, inp, out) in calls.items():
+        dW1, dW2 = ffi.new(real, [NAN] * len(W1)), ffi.new(real, [NAN] * len(W2))
+        assert law(c, inp, W1, W2, out, dW1, dW2) == api.code("ERR_PARAM"), what
+        assert list(dW1) == [0.0] * len(W1) and list(dW2) == [0.0] * len(W2), what
