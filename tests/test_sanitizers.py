@@ -78,7 +78,7 @@ PLANTED = {
         "out of bounds",
     ),
     "address": (
-        f"    {P}zero(dW1, {M}N1);\n    {P}zero(dW2, {M}N2);\n    if (!",
+        f"    if (dW1 != NULL) {{\n        {P}zero(dW1, {M}N1);",
         f"{P}zero(dW1, {M}N1)",
         f"{P}zero(dW1, {M}N1 + 1)",
         "stack-buffer-overflow",
