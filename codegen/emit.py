@@ -258,7 +258,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
             "quadratic": "quadratic Lyapunov functions (no state constraints)",
             "normalised": "normalised quadratic Lyapunov functions z^2/(2 kb^2) (no constraints)",
         }[build.barrier],
-        constrained=int(build.barrier == "log"),
+        constrained=int(build.entry().constrained),
         n1=len(cfg.rbf1.centres),
         n2=len(cfg.rbf2.centres),
         nk=len(KERNEL),

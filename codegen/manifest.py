@@ -135,14 +135,6 @@ class Manifest:
     def roles(self) -> tuple[str, ...]:
         return tuple(b.role for b in self.builds)
 
-    def by_prefix(self, prefix: str) -> BuildEntry:
-        for b in self.builds:
-            if b.prefix == prefix:
-                return b
-        raise KeyError(
-            f"prefix {prefix!r}: generated/ has {', '.join(b.prefix for b in self.builds)}"
-        )
-
     @property
     def headers(self) -> tuple[str, ...]:
         return (*(b.header for b in self.builds), self.plant["header"], self.lyapunov["header"])

@@ -365,10 +365,7 @@ def json_data(cfg: config.Config, rep: report.Report) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of that scenario"
-    )
+    cli.scenario_options(ap)
     ap.add_argument("--points", type=cli.count, default=10_000, help="back-to-back sample points")
     ap.add_argument(
         "--cache", type=Path, default=None, help="cffi build folder; None: the user cache"

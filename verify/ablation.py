@@ -327,10 +327,7 @@ def search(
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.ablation", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
-    )
+    cli.scenario_options(ap)
     ap.add_argument("--workers", type=cli.count, default=os.cpu_count(), help="processes")
     ap.add_argument("--scenarios", type=cli.count, default=40, help="drawn by the search")
     ap.add_argument("--seed", type=int, default=20261215, help="of the search")

@@ -404,7 +404,7 @@ def markdown(rows: list[Row], instr: dict[str, float], ops, repeats: int, cfg) -
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.bench", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    cli.scenario_options(ap)
     ap.add_argument("--repeats", type=cli.count, default=7, help="of each timing (median)")
     ap.add_argument(
         "--out",
@@ -419,9 +419,6 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         default=Path("build/bench"),
         help="folder of benchmarks.json",
-    )
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
     )
     args = ap.parse_args(argv)
     cfg, _ = cli.load(args.config, args.generated)

@@ -10,11 +10,9 @@ of their own (keyed by content), to be put on the include path beside generated/
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from pathlib import Path
 
-from codegen import manifest
+from codegen import emit, manifest
 from codegen.manifest import Manifest
 
 NAME = "ehs_binding.h"
@@ -51,13 +49,8 @@ def write(m: Manifest, cache: str | Path) -> Path:
     """The folder holding this manifest's ehs_binding.h (written once, atomically)."""
     body = text(m)
     folder = Path(cache) / f"binding-{hashlib.sha256(body.encode()).hexdigest()[:16]}"
-    path = folder / NAME
-    if not path.is_file():
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{NAME}.")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(body)
-        os.replace(tmp, path)
+    if not (folder / NAME).is_file():
+        emit.write({NAME: body}, folder)
     return folder
 
 

@@ -387,7 +387,7 @@ def markdown(results, rows, duration: float, seed: int) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.campaign", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    cli.scenario_options(ap)
     ap.add_argument("--runs", type=cli.count, default=1000, help="Monte Carlo runs")
     ap.add_argument("--seed", type=int, default=2026, help="run i draws from (seed, i)")
     ap.add_argument(
@@ -403,9 +403,6 @@ def main(argv: list[str] | None = None) -> int:
         nargs="*",
         default=None,
         help="rerun these runs alone and print them (JSON); writes nothing",
-    )
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
     )
     ap.add_argument(
         "--out",

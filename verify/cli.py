@@ -54,6 +54,14 @@ def parser(prog: str, description: str | None) -> argparse.ArgumentParser:
     return argparse.ArgumentParser(prog=prog, description=description, formatter_class=Formatter)
 
 
+def scenario_options(ap: argparse.ArgumentParser) -> None:
+    """--config and --generated, the two options of every command that reads generated/."""
+    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    ap.add_argument(
+        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
+    )
+
+
 def _number(kind, ok, rule: str):
     def parse(text: str):
         try:

@@ -1142,8 +1142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from verify import cli
 
     ap = cli.parser("python -m verify.constants", main.__doc__)
-    ap.add_argument("--config", default="configs/paper.toml", help="scenario")
-    ap.add_argument("--generated", default="generated", help="the C of the scenario")
+    cli.scenario_options(ap)
     ap.add_argument("--no-run", action="store_true", help="skip the least-squares comparison")
     args = ap.parse_args(argv)
 

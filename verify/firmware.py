@@ -469,10 +469,7 @@ def all_checks(results, loops, analysis) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.firmware", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
-    )
+    cli.scenario_options(ap)
     ap.add_argument(
         "--out",
         type=Path,

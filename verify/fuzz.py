@@ -162,10 +162,7 @@ def update_corpus(exe: Path, build_name: str, found: Path) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.fuzz", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
-    )
+    cli.scenario_options(ap)
     ap.add_argument("--seconds", type=cli.positive, default=60.0, help="of fuzzing per build")
     ap.add_argument(
         "--work",

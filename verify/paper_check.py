@@ -1390,15 +1390,12 @@ def main(argv: list[str] | None = None) -> int:
     from verify import build
 
     ap = cli.parser("python -m verify.paper_check", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
+    cli.scenario_options(ap)
     ap.add_argument(
         "--printed",
         type=Path,
         default=Path("configs/paper_as_printed.toml"),
         help="the paper's printed scenario, checked against physics",
-    )
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
     )
     ap.add_argument(
         "--cache", type=Path, default=None, help="cffi build folder; None: the user cache"

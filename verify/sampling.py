@@ -258,10 +258,7 @@ def text(m: Map) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = cli.parser("python -m verify.sampling", __doc__)
-    ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"), help="scenario")
-    ap.add_argument(
-        "--generated", type=Path, default=Path("generated"), help="the C of the scenario"
-    )
+    cli.scenario_options(ap)
     ap.add_argument("--workers", type=cli.count, default=os.cpu_count(), help="processes")
     ap.add_argument(
         "--points", type=cli.count, default=TS_POINTS, help="grid points, 10 us-0.5 ms (>= 2)"
