@@ -18,7 +18,7 @@ endif
 DOCS_CONFIG := configs/paper.toml
 
 .PHONY: help generate check-generated test test-fast verify map firmware fuzz campaign bench inspect \
-	paper-check docs docs-measured lint clean
+	paper-check soak mutants docs docs-measured lint clean
 
 help:
 	@echo "Every target reads CONFIG (now $(CONFIG)); for another scenario generate, then verify:"
@@ -43,6 +43,10 @@ help:
 	@echo "make firmware         cross-compile for Cortex-M4F/M3, run on QEMU (~2 min): build/firmware/"
 	@echo "make fuzz             libFuzzer over init/step of both builds (FUZZ_SECONDS=60 each): build/fuzz/"
 	@echo "make campaign         Monte Carlo robustness (CAMPAIGN_RUNS=1000, ~6 min): build/campaign/"
+	@echo "make soak             1e8 closed-loop steps per build with sensor noise (SOAK_STEPS=...):"
+	@echo "                      faults, recoveries, weight ranges, non-finite values: build/soak/"
+	@echo "make mutants          mutation testing of the generated runtime and kernel against the"
+	@echo "                      tests and the fuzz target (MUTANTS_FLAGS=--quick: CI's subset): build/mutants/"
 	@echo "make bench            benchmarks against CasADi, SymPy C, numpy, scipy: build/bench/"
 	@echo "make inspect          print named expressions of the derivation (NAMES=\"$(NAMES)\""
 	@echo "                      FORMAT=text|latex|c; NAMES= lists the names); writes nothing"
@@ -51,7 +55,8 @@ help:
 	@echo "                      same bytes with CI's tools (CI fails if they differ from the commit):"
 	@echo "                      verification.md + figures, derivation.md, paper-check.md, firmware.md"
 	@echo "make docs-measured    regenerate the docs CI does not reproduce: benchmarks.md (timings of"
-	@echo "                      this machine, a snapshot) and campaign.md + figures (1000 runs, ~6 min)"
+	@echo "                      this machine, a snapshot), campaign.md + figures (1000 runs, ~6 min),"
+	@echo "                      soak.md and mutants.md"
 	@echo "make lint             ruff check and ruff format --check"
 
 $(STAMP): pyproject.toml
@@ -97,6 +102,14 @@ bench: $(STAMP)
 	$(VPY) -m verify.bench --config $(CONFIG) --out build/bench
 	$(VPY) -m verify.chain_cost --out build/bench
 
+SOAK_STEPS ?= 100000000
+soak: $(STAMP)
+	$(VPY) -m verify.soak --config $(CONFIG) --steps $(SOAK_STEPS) --out build/soak
+
+MUTANTS_FLAGS ?=
+mutants: $(STAMP)
+	$(VPY) -m verify.mutants --config $(CONFIG) --out build/mutants $(MUTANTS_FLAGS)
+
 NAMES  ?= alpha2 Xi
 FORMAT ?= text
 inspect: $(STAMP)
@@ -122,6 +135,8 @@ docs-measured: $(STAMP)
 	$(VPY) -m verify.bench --config $(DOCS_CONFIG) --out docs
 	$(VPY) -m verify.chain_cost --out docs --data build/bench
 	$(VPY) -m verify.campaign --config $(DOCS_CONFIG) --runs 1000 --out docs
+	$(VPY) -m verify.soak --config $(DOCS_CONFIG) --steps $(SOAK_STEPS) --out docs
+	$(VPY) -m verify.mutants --config $(DOCS_CONFIG) --out docs
 	@for c in $(CHAIN_PLANTS); do n=$$(basename $$c .toml); \
 	    $(VPY) -m verify.campaign --config $$c --runs 240 --out docs/plants/$$n \
 	    --data build/campaign/$$n || exit 1; done
