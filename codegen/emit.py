@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 from string import Template
@@ -16,7 +17,7 @@ from string import Template
 import casadi as ca
 import numpy as np
 
-from codegen import __version__, lyapunov, manifest, output, runtime_text
+from codegen import __version__, lyapunov, manifest, output, rounding, runtime_text
 from codegen import design as designs
 from codegen.backstepping import DERIVED, Form, derive
 from codegen.chain_config import ChainConfig
@@ -245,6 +246,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
     params, entries = runtime(d), kernel(d.chain)
     params_by_member = {p.member: p for p in params}
     lit = build.real.literal
+    scales = _barrier_scales(cfg, build, form) if build.entry().constrained else None
     common = dict(
         banner=banner(cfg),
         prefix=build.prefix,
@@ -260,6 +262,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
             build.barrier, f"barrier Lyapunov functions per step: {build.barrier}"
         ),
         constrained=int(build.entry().constrained),
+        barrier_margin_doc=_barrier_margin_doc(build, scales),
         nk=len(entries),
         **runtime_text.header_snippets(d, build.prefix, build.real),
         kernel_enum=_kernel_enum(build, entries),
@@ -270,7 +273,9 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
         **common,
         header=f"{build.stem}.h",
         kernel=_law_kernel(cfg, build, form),
+        barrier_scale=_barrier_scale_array(build, scales),
         zero=lit(0.0),
+        one=lit(1.0),
         fabs=build.real.call("fabs"),
         **runtime_text.snippets(
             d,
@@ -287,6 +292,45 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
         kernel_init=_kernel_init(build, entries),
     )
     return {build.header: header, build.source: source}
+
+
+_SCALES: dict[tuple, tuple[float, ...]] = {}
+
+
+def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[float, ...]:
+    """The build's barrier check scales s_i (codegen.rounding), computed once per config."""
+    key = (manifest.c_digest(cfg), build.barrier, build.real.name, form)
+    if key not in _SCALES:
+        f = kernel_function(cfg, build.barrier, form)
+        law = derive(cfg, build.barrier, form)
+        _SCALES[key] = rounding.barrier_scales(cfg, f, law, build.real.name)
+    return _SCALES[key]
+
+
+def _barrier_scale_array(build: Build, scales: tuple[float, ...] | None) -> str:
+    if scales is None:
+        return ""
+    values = ", ".join(build.real.literal(s) for s in scales)
+    return (
+        "/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */\n"
+        f"static const {build.prefix}real {build.prefix}barrier_scale[{len(scales)}] = "
+        f"{{{values}}};\n"
+    )
+
+
+def _barrier_margin_doc(build: Build, scales: tuple[float, ...] | None) -> str:
+    if scales is None:
+        return ""
+    text = (
+        f"The barrier check allows for this build's rounding ({build.real.name}): it refuses"
+        " |z_i| >= kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1),"
+        f" s = ({', '.join(f'{v:.2g}' for v in scales)}). s_i is twice the largest first-order"
+        " rounding bound of z_i, over kb_i G_i, on seeded points of the checked set, plus four"
+        " unit roundoffs for the check itself (codegen/rounding.py). Where that bound holds, OK"
+        " means the exact |z_i| < kb_i; the price is a barrier set narrower by s_i G_i kb_i."
+        " `make verify` measures both near the barriers."
+    )
+    return "".join(f" * {line}\n" for line in textwrap.wrap(text, 92))
 
 
 def _prototype(head: str, params: list[str], width: int = 95) -> str:

@@ -57,6 +57,12 @@
  * |x_i| < kc_i and the barriers |z_i| < kb_i (the barriers imply the bounds only when
  * kc_i >= kb_i + sup|alpha_{i-1}|, see the config's [constraints], so both are checked).
  * init refuses kb_i > kc_i: a barrier set wider than the bounds it protects.
+ * The barrier check allows for this build's rounding (double): it refuses |z_i| >= kb_i (1 -
+ * s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), s = (6.7e-16, 5.7e-15,
+ * 1.4e-15). s_i is twice the largest first-order rounding bound of z_i, over kb_i G_i, on
+ * seeded points of the checked set, plus four unit roundoffs for the check itself
+ * (codegen/rounding.py). Where that bound holds, OK means the exact |z_i| < kb_i; the price is
+ * a barrier set narrower by s_i G_i kb_i. `make verify` measures both near the barriers.
  *
  * @par Defaults
  * ehs_ctrl_params_default fills the parameters with the values of paper.toml, compiled
@@ -127,7 +133,8 @@ enum {
     EHS_CTRL_ERR_PARAM = -1,
     /** An entry of in->x or in->yd, or of the weights (the W of law), is NaN or infinite. */
     EHS_CTRL_ERR_NONFINITE = -2,
-    /** Some |z_i| >= kb_i: outside the barrier set. Only if EHS_CTRL_CONSTRAINED. */
+    /** Some |z_i| >= kb_i, or so near it that rounding could hide it (Checks): outside the
+     *  barrier set. Only if EHS_CTRL_CONSTRAINED. */
     EHS_CTRL_ERR_BARRIER = -3,
     /** |J x3 / Dm| >= Ps: the load pressure outside the supply pressure, g undefined. */
     EHS_CTRL_ERR_PRESSURE = -4,

@@ -127,7 +127,8 @@ enum {
     EHS_CTRL_QUAD_ERR_PARAM = -1,
     /** An entry of in->x or in->yd, or of the weights (the W of law), is NaN or infinite. */
     EHS_CTRL_QUAD_ERR_NONFINITE = -2,
-    /** Some |z_i| >= kb_i: outside the barrier set. Only if EHS_CTRL_QUAD_CONSTRAINED. */
+    /** Some |z_i| >= kb_i, or so near it that rounding could hide it (Checks): outside the
+     *  barrier set. Only if EHS_CTRL_QUAD_CONSTRAINED. */
     EHS_CTRL_QUAD_ERR_BARRIER = -3,
     /** |J x3 / Dm| >= Ps: the load pressure outside the supply pressure, g undefined. */
     EHS_CTRL_QUAD_ERR_PRESSURE = -4,

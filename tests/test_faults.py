@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,7 @@ import pytest
 
 from codegen import scenario
 from codegen.manifest import BuildEntry
-from conftest import MANIFEST, REPO
+from conftest import GENERATED, MANIFEST, REPO
 from verify.reference import controller, reference_signal
 from verify.simulate import fill_params
 
@@ -352,14 +353,37 @@ def test_exactly_at_barrier_is_barrier(api, cfg, index):
     assert weights(c) == weights_of(cfg)
 
 
-def test_one_ulp_below_kb3_is_ok(api, cfg):
+def barrier_scales(api: Api) -> list[float]:
+    """s_i of the build's conservative barrier check, as its source defines them."""
+    source = (GENERATED / MANIFEST.build(api.build.name).source).read_text()
+    m = re.search(rf"{api.build.prefix}barrier_scale\[\d+\] = \{{([^}}]*)\}};", source)
+    assert m, "the build defines no barrier_scale array"
+    return [float(v.strip().rstrip("f")) for v in m.group(1).split(",")]
+
+
+def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):
+    """Below kb3, by less than the margin s3 kb3 (z1 = z2 = 0 here, so G3 = 1), is
+    ERR_BARRIER; the first z3 below kb3 (1 - s3) is OK. The margin is a few ulps in double and
+    about a dozen in float: walked ulp by ulp from z3 = kb3."""
     p = barrier_params(api, cfg, 2)
     x, yd = exactly_at_kb(api, cfg, p, 2)
     real = api.build.real
-    x[2] = float(np.nextafter(real(x[2]), real(-INF)))
-    r = api.step(api.new(cfg, p), x, yd)
-    assert r.status == api.code("OK")
-    assert r.z[2] < p.kb[2]
+    kb, s = p.kb[2], barrier_scales(api)[2]
+    limit = float(real(kb) * (real(1) - real(s)))  # as the build computes it (G3 = 1)
+    seen_band = False
+    for _ in range(1000):
+        x[2] = float(np.nextafter(real(x[2]), real(-INF)))
+        r = api.step(api.new(cfg, p), x, yd)
+        if r.status == api.code("OK"):
+            break
+        assert_error(api, r, "ERR_BARRIER")
+        assert limit <= r.z[2] < kb  # inside kb, but within the margin
+        seen_band = True
+    else:
+        raise AssertionError("no OK within 1000 ulps below kb3")
+    assert seen_band, "one ulp below kb3 was OK: the check keeps no margin"
+    assert r.z[2] < limit
+    assert kb - r.z[2] <= 2 * s * kb  # and the margin is no wider than s3 kb3 (plus an ulp)
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])

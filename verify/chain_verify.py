@@ -40,36 +40,10 @@ from codegen.chain_config import ChainConfig
 from codegen.manifest import Manifest
 from codegen.parameters import kernel_params
 from codegen.trajectory import reference_function
-from verify import chain_reference, simulate, tolerances
+from verify import chain_reference, float_margin, kernel, simulate, tolerances
 from verify.report import Row, fmt
 
 SATURATED = 1
-
-
-def _law_points(ffi, lib, prefix: str, cfg, x, yd, weights, real: str):
-    """u, z, dW of the compiled law at each point (u unsaturated: u_max = 0), and statuses."""
-    p = simulate.fill_params(ffi, prefix, cfg)
-    p.u_max = 0.0
-    c = ffi.new(f"{prefix}t *")
-    if getattr(lib, f"{prefix}init")(c, p) != 0:
-        raise ValueError(f"{prefix}init rejected {cfg.name}'s parameters")
-    law = getattr(lib, f"{prefix}law")
-    inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
-    sizes = [w.shape[1] for w in weights]
-    W = [ffi.new(f"{real}[]", s) for s in sizes]
-    dW = [ffi.new(f"{real}[]", s) for s in sizes]
-    n = x.shape[1]
-    u, z, rates, status = [], [], [], []
-    for k in range(len(x)):
-        inp.x = list(x[k])
-        inp.yd = list(yd[k])
-        for j, w in enumerate(weights):
-            W[j][0 : sizes[j]] = list(w[k])
-        status.append(law(c, inp, *W, out, *dW))
-        u.append(out.u)
-        z.append([out.z[i] for i in range(n)])
-        rates.append([d[i] for d, s in zip(dW, sizes, strict=True) for i in range(s)])
-    return np.array(u), np.array(z), np.array(rates), np.array(status)
 
 
 def points(cfg: ChainConfig, count: int, seed: int = 1):
@@ -104,7 +78,9 @@ def kernel_rows(ffi, lib, cfg: ChainConfig, m: Manifest, count: int) -> list[Row
     ):
         barrier = m.build(role).barrier
         ref = chain_reference.controller(d, barrier)(x, yd, weights, k)
-        u, z, rates, status = _law_points(ffi, lib, m.build(role).prefix, cfg, x, yd, weights, real)
+        u, z, rates, status = kernel.law_points(
+            ffi, lib, m.build(role).prefix, cfg, x, yd, weights, real
+        )
         ok = status >= 0
         want = np.column_stack([ref["u"], ref["z"], *ref["dW"]])[ok]
         got = np.column_stack([u, z, rates])[ok]
@@ -272,10 +248,16 @@ def markdown(cfg: ChainConfig, rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
-def run(ffi, lib, cfg: ChainConfig, m: Manifest, out: Path, count: int, progress=print) -> int:
+def run(
+    ffi, lib, cfg: ChainConfig, m: Manifest, out: Path, count: int, generated: Path,
+    progress=print,
+) -> int:  # fmt: skip
     """Every check, the report into ``out``; returns the number of failed checks."""
     progress("kernel against the SymPy reference ...")
     rows = kernel_rows(ffi, lib, cfg, m, count)
+    progress("the conservative barrier check near the barriers ...")
+    measured = float_margin.measure(ffi, lib, cfg, m, generated)
+    rows += [Row(*r) for r in float_margin.rows("Barrier check near the barriers", measured)]
     progress("closed loop, double and float ...")
     loop, runs = closed_loop_rows(ffi, lib, cfg, m)
     progress("Lyapunov identity along the continuous loop ...")

@@ -76,3 +76,30 @@ def as_float32(pts: Points) -> Points:
     return Points(
         *(np.asarray(a, dtype=np.float32).astype(float) for a in (pts.x, pts.yd, pts.W1, pts.W2))
     )
+
+
+def law_points(ffi, lib, prefix: str, cfg, x, yd, weights, real: str):
+    """u, z, dW of the compiled law at each point (u unsaturated: u_max = 0), and statuses:
+    any chain (x (points, n), one weight array (points, size) per network)."""
+    p = fill_params(ffi, prefix, cfg)
+    p.u_max = 0.0
+    c = ffi.new(f"{prefix}t *")
+    if getattr(lib, f"{prefix}init")(c, p) != 0:
+        raise ValueError(f"{prefix}init rejected {cfg.name}'s parameters")
+    law = getattr(lib, f"{prefix}law")
+    inp, out = ffi.new(f"{prefix}input_t *"), ffi.new(f"{prefix}output_t *")
+    sizes = [w.shape[1] for w in weights]
+    W = [ffi.new(f"{real}[]", s) for s in sizes]
+    dW = [ffi.new(f"{real}[]", s) for s in sizes]
+    n = x.shape[1]
+    u, z, rates, status = [], [], [], []
+    for k in range(len(x)):
+        inp.x = list(x[k])
+        inp.yd = list(yd[k])
+        for j, w in enumerate(weights):
+            W[j][0 : sizes[j]] = list(w[k])
+        status.append(law(c, inp, *W, out, *dW))
+        u.append(out.u)
+        z.append([out.z[i] for i in range(n)])
+        rates.append([d[i] for d, s in zip(dW, sizes, strict=True) for i in range(s)])
+    return np.array(u), np.array(z), np.array(rates), np.array(status)

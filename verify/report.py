@@ -22,7 +22,17 @@ import numpy as np
 
 from codegen.config import IDEAL, Config
 from codegen.plant import param_values
-from verify import ablation, bounds, kernel, lyapunov, paper_check, points, sampling, simulate
+from verify import (
+    ablation,
+    bounds,
+    float_margin,
+    kernel,
+    lyapunov,
+    paper_check,
+    points,
+    sampling,
+    simulate,
+)
 from verify import tolerances as tol
 from verify.build import manifest_of
 from verify.constraints import (
@@ -273,6 +283,12 @@ def build(
         e = tol.normwise_error(c32[o], c64[o])
         rep.add(sec, f"{f32} vs double, {o}", e, tol.F32_VS_DOUBLE, e <= tol.F32_VS_DOUBLE)
     done("kernel back to back")
+    stage("the conservative barrier check near the barriers")
+    folder = Path(generated) if generated is not None else Path("generated")
+    measured = float_margin.measure(ffi, lib, cfg, manifest_of(lib), folder)
+    for row in float_margin.rows("Barrier check near the barriers (float and double)", measured):
+        rep.add(*row)
+    done("barrier margin")
 
     # -- sampled-data closed loop under the implementation model -------------------------------
     stage("closed loop")

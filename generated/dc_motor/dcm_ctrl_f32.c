@@ -15,6 +15,8 @@
 #endif
 
 #define READY_MARK 0x45485331UL  /* "EHS1": an instance that passed init */
+/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */
+static const dcm_ctrl_f32_real dcm_ctrl_f32_barrier_scale[2] = {4.8e-07f, 8.1e-07f};
 
 /* ---- kernel: (x, yd, W1, k) -> (u unsaturated, z, dW1/dt) ---- */
 /* dcm_ctrl_f32_kernel_law: the CasADi Function 'law' as straight-line C.
@@ -372,10 +374,21 @@ int dcm_ctrl_f32_law(
     /* A barrier fault takes precedence over the numerical one: at |z_i| = kb_i the next z is
      * 1/0, and that is the state leaving the barrier set. An infinite z_i is past its barrier
      * too; only NaN is not. */
-    for (i = 0; i < 2; ++i) {
-        if (!isnan(z[i]) && !(fabsf(z[i]) < c->p.kb[i])) {
-            status = DCM_CTRL_F32_ERR_BARRIER;
-            break;
+    /* Conservative by the build's rounding (see the header, Checks): |z_i| must stay below
+     * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
+     * z_j, every later z counts as past its barrier. */
+    {
+        dcm_ctrl_f32_real amplification = 1.0e+00f;
+        for (i = 0; i < 2; ++i) {
+            dcm_ctrl_f32_real ratio = z[i] / c->p.kb[i];
+            dcm_ctrl_f32_real gain = 1.0e+00f / (1.0e+00f - (ratio * ratio));
+            dcm_ctrl_f32_real margin = dcm_ctrl_f32_barrier_scale[i] * amplification;
+            dcm_ctrl_f32_real limit = c->p.kb[i] * (1.0e+00f - margin);
+            if (!isnan(z[i]) && !(fabsf(z[i]) < limit)) {
+                status = DCM_CTRL_F32_ERR_BARRIER;
+                break;
+            }
+            amplification = amplification * (gain * gain);
         }
     }
 #endif

@@ -120,7 +120,8 @@ enum {
     DCM_CTRL_QUAD_ERR_PARAM = -1,
     /** An entry of in->x or in->yd, or of the weights (the W of law), is NaN or infinite. */
     DCM_CTRL_QUAD_ERR_NONFINITE = -2,
-    /** Some |z_i| >= kb_i: outside the barrier set. Only if DCM_CTRL_QUAD_CONSTRAINED. */
+    /** Some |z_i| >= kb_i, or so near it that rounding could hide it (Checks): outside the
+     *  barrier set. Only if DCM_CTRL_QUAD_CONSTRAINED. */
     DCM_CTRL_QUAD_ERR_BARRIER = -3,
     /** z came out NaN, or u, dW/dt or (step) an updated weight is not finite. */
     DCM_CTRL_QUAD_ERR_NUMERIC = -5,

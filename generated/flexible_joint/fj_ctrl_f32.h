@@ -57,6 +57,12 @@
  * |x_i| < kc_i and the barriers |z_i| < kb_i (the barriers imply the bounds only when
  * kc_i >= kb_i + sup|alpha_{i-1}|, see the config's [constraints], so both are checked).
  * init refuses kb_i > kc_i: a barrier set wider than the bounds it protects.
+ * The barrier check allows for this build's rounding (float): it refuses |z_i| >= kb_i (1 -
+ * s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), s = (4.8e-07, 8.2e-07,
+ * 1.1e-06, 4.5e-05). s_i is twice the largest first-order rounding bound of z_i, over kb_i
+ * G_i, on seeded points of the checked set, plus four unit roundoffs for the check itself
+ * (codegen/rounding.py). Where that bound holds, OK means the exact |z_i| < kb_i; the price is
+ * a barrier set narrower by s_i G_i kb_i. `make verify` measures both near the barriers.
  *
  * @par Defaults
  * fj_ctrl_f32_params_default fills the parameters with the values of flexible_joint.toml, compiled
@@ -131,7 +137,8 @@ enum {
     FJ_CTRL_F32_ERR_PARAM = -1,
     /** An entry of in->x or in->yd, or of the weights (the W of law), is NaN or infinite. */
     FJ_CTRL_F32_ERR_NONFINITE = -2,
-    /** Some |z_i| >= kb_i: outside the barrier set. Only if FJ_CTRL_F32_CONSTRAINED. */
+    /** Some |z_i| >= kb_i, or so near it that rounding could hide it (Checks): outside the
+     *  barrier set. Only if FJ_CTRL_F32_CONSTRAINED. */
     FJ_CTRL_F32_ERR_BARRIER = -3,
     /** z came out NaN, or u, dW/dt or (step) an updated weight is not finite. */
     FJ_CTRL_F32_ERR_NUMERIC = -5,

@@ -1096,10 +1096,21 @@ int fj_ctrl_quad_law(
     /* A barrier fault takes precedence over the numerical one: at |z_i| = kb_i the next z is
      * 1/0, and that is the state leaving the barrier set. An infinite z_i is past its barrier
      * too; only NaN is not. */
-    for (i = 0; i < 4; ++i) {
-        if (!isnan(z[i]) && !(fabs(z[i]) < c->p.kb[i])) {
-            status = FJ_CTRL_QUAD_ERR_BARRIER;
-            break;
+    /* Conservative by the build's rounding (see the header, Checks): |z_i| must stay below
+     * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
+     * z_j, every later z counts as past its barrier. */
+    {
+        fj_ctrl_quad_real amplification = 1.0;
+        for (i = 0; i < 4; ++i) {
+            fj_ctrl_quad_real ratio = z[i] / c->p.kb[i];
+            fj_ctrl_quad_real gain = 1.0 / (1.0 - (ratio * ratio));
+            fj_ctrl_quad_real margin = fj_ctrl_quad_barrier_scale[i] * amplification;
+            fj_ctrl_quad_real limit = c->p.kb[i] * (1.0 - margin);
+            if (!isnan(z[i]) && !(fabs(z[i]) < limit)) {
+                status = FJ_CTRL_QUAD_ERR_BARRIER;
+                break;
+            }
+            amplification = amplification * (gain * gain);
         }
     }
 #endif

@@ -131,7 +131,8 @@ enum {
     FJ_CTRL_QUAD_ERR_PARAM = -1,
     /** An entry of in->x or in->yd, or of the weights (the W of law), is NaN or infinite. */
     FJ_CTRL_QUAD_ERR_NONFINITE = -2,
-    /** Some |z_i| >= kb_i: outside the barrier set. Only if FJ_CTRL_QUAD_CONSTRAINED. */
+    /** Some |z_i| >= kb_i, or so near it that rounding could hide it (Checks): outside the
+     *  barrier set. Only if FJ_CTRL_QUAD_CONSTRAINED. */
     FJ_CTRL_QUAD_ERR_BARRIER = -3,
     /** z came out NaN, or u, dW/dt or (step) an updated weight is not finite. */
     FJ_CTRL_QUAD_ERR_NUMERIC = -5,

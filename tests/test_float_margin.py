@@ -1,0 +1,76 @@
+"""The conservative barrier check (codegen/rounding.py): the first-order rounding bound, the
+scales printed into the builds, and the claim measured near the barriers (verify/float_margin):
+the float build never says OK where the exact |z_i| >= kb_i, while the plain check did."""
+
+from __future__ import annotations
+
+import re
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen import manifest, rounding, scenario
+from conftest import GENERATED, PAPER
+from verify import build, float_margin
+
+
+def test_first_order_bound_of_a_small_function():
+    """f = x y + w: two rounded operations, each result within rho of itself."""
+    x, y, w = (ca.SX.sym(n) for n in "xyw")
+    f = ca.Function("f", [x, y, w], [x * y + w])
+    pts = [np.array([[3.0, -2.0]]), np.array([[5.0, 7.0]]), np.array([[-14.0, 1.0]])]
+    rho = 1e-3
+    got = rounding.first_order_bound(f, pts, 0, {"default": rho}, lambda i: 0.0)[:, 0]
+    xy = pts[0][0] * pts[1][0]
+    # rounding of x y propagates with d f / d(xy) = 1; rounding of the sum is the sum itself
+    assert got == pytest.approx(rho * (np.abs(xy) + np.abs(xy + pts[2][0])), rel=1e-15)
+
+
+def test_inputs_count_with_their_own_rounding():
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = ca.Function("f", [x, y], [x - y])
+    pts = [np.array([[2.0]]), np.array([[1.5]])]
+    got = rounding.first_order_bound(f, pts, 0, {"default": 0.0}, lambda i: 0.1 if i else 0.0)
+    assert got[0, 0] == pytest.approx(0.1 * 1.5)  # only y is rounded, by 10 %
+
+
+@pytest.mark.parametrize("role", ["log", "f32"])
+def test_the_header_documents_the_scales_the_source_uses(role):
+    b = manifest.load(GENERATED).build(role)
+    source = (GENERATED / b.source).read_text()
+    header = " ".join(line.lstrip(" *") for line in (GENERATED / b.header).read_text().splitlines())
+    s = float_margin.scales_of(source, b.prefix)
+    m = re.search(r"s = \(([^)]*)\)", header)
+    assert m, "the header states no s"
+    assert np.allclose([float(v) for v in m.group(1).split(",")], s, rtol=1e-6)
+    u = rounding.UNIT_ROUNDOFF[b.real]
+    assert np.all(s >= 4 * u) and np.all(s < 1e-3 if b.real == "float" else s < 1e-12)
+
+
+@pytest.mark.slow
+def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
+    """The committed builds: no OK beyond a barrier and no rounding beyond the margin. The same
+    points with the scales set to 0 (the plain |z_i| < kb_i of the check before the margin):
+    the float build says OK beyond a barrier."""
+    cfg = scenario.load(PAPER)
+    m = manifest.load(GENERATED)
+    f32 = m.build("f32")
+    s = float_margin.scales_of((GENERATED / f32.source).read_text(), f32.prefix)
+    ffi, lib = build.build(GENERATED, tmp_path / "cffi")
+    intact = float_margin.measure(ffi, lib, cfg, m, GENERATED, 50_000)
+    assert intact.points > 1000 and intact.exact_outside > 100
+    assert intact.unsafe == {"log": 0, "f32": 0}
+    assert intact.beyond_margin == 0 and 0 < intact.largest_share < 1
+    plain = tmp_path / "plain"
+    shutil.copytree(GENERATED, plain)
+    for b in m.builds:
+        src = plain / b.source
+        text = re.sub(r"(barrier_scale\[\d+\] = \{)[^}]*(\};)",
+                      lambda g: g.group(1) + ", ".join(["0"] * len(s)) + g.group(2),
+                      src.read_text())  # fmt: skip
+        src.write_text(text)
+    ffi, lib = build.build(plain, tmp_path / "cffi-plain")
+    r = float_margin.measure(ffi, lib, cfg, m, plain, 50_000, band_scales=s)
+    assert r.unsafe["f32"] > 0

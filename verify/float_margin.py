@@ -1,0 +1,114 @@
+"""The conservative barrier check measured near the barriers (codegen/rounding.py derives it).
+
+Seeded points with one |z_j| / kb_j within 3 s_j of 1 (s_j the float build's scale; the others
+anywhere inside), x inside the state bounds, every input rounded to float so that both builds
+see the same numbers. The double build's z stands for the exact z of those inputs: its own
+first-order rounding bound is below 1e-9 of the float build's margin. Counted, for the float
+build and for the double build:
+
+* unsafe: the build says OK (or SATURATED) where some exact |z_i| >= kb_i. The claim is that
+  this never happens; it must be 0.
+* beyond the margin: points where the float build's z_i is further from the exact one than
+  the margin s_i G_i kb_i it allows for (the premise of the claim).
+* refused inside: the build says ERR_BARRIER where every exact |z_i| < kb_i: the price of the
+  margin (and of the points in the band whose exact z is inside).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen import rounding
+from codegen.backstepping import derive
+from codegen.manifest import Manifest
+from verify import kernel, simulate
+
+BAND = 3  # |z_j| / kb_j within BAND s_j of 1: the margin's own scale
+SEED = 1414
+
+
+@dataclass(frozen=True)
+class Measured:
+    points: int
+    unsafe: dict[str, int]  # per build role: OK where some exact |z_i| >= kb_i
+    beyond_margin: int  # float points whose rounding of z exceeds the margin allowed for
+    refused_inside: dict[str, int]  # per build role: ERR_BARRIER with every exact |z_i| < kb_i
+    exact_outside: int  # points whose exact z has some |z_i| >= kb_i
+    largest_share: float  # max over points and i of |z_f - z| / (s_i G_i kb_i)
+
+
+def scales_of(source: str, prefix: str) -> np.ndarray:
+    """The s_i a build's source defines (its ``<prefix>barrier_scale`` array)."""
+    m = re.search(rf"{prefix}barrier_scale\[\d+\] = \{{([^}}]*)\}};", source)
+    if m is None:
+        raise ValueError(f"{prefix}: no barrier_scale array in the source")
+    return np.array([float(v.strip().rstrip("f")) for v in m.group(1).split(",")])
+
+
+def measure(
+    ffi, lib, cfg, m: Manifest, generated: Path, count: int = 100_000, band_scales=None
+) -> Measured:
+    """Both builds of ``generated`` (compiled into ``lib``) at ``count`` candidate points."""
+    law = derive(cfg, None)
+    rng = np.random.default_rng(SEED)
+    f32 = m.build("f32")
+    s = scales_of((generated / f32.source).read_text(), f32.prefix)
+    w = BAND * (s if band_scales is None else np.asarray(band_scales))
+    band = np.stack([1 - w, 1 + w], axis=1)
+    inputs = rounding.draw(cfg, law, count, rng, band=band, every=1)
+    x, yd = (np.asarray(a, dtype=np.float32).astype(float).T for a in inputs[:2])
+    weights = [np.asarray(w, dtype=np.float32).astype(float).T for w in inputs[2:-1]]
+    kb = np.asarray(rounding._runtime_value(cfg, "kb"))
+    kc = np.asarray(rounding._runtime_value(cfg, "kc"))
+    inside_kc = np.all(np.abs(x) < kc, axis=1)
+    x, yd, weights = x[inside_kc], yd[inside_kc], [w[inside_kc] for w in weights]
+    res = {}
+    for role in ("log", "f32"):
+        b = m.build(role)
+        _, z, _, status = kernel.law_points(ffi, lib, b.prefix, cfg, x, yd, weights, b.real)
+        res[role] = (z, status)
+    code = {v: k for k, v in simulate.status_names(lib, m.build("log").prefix).items()}
+    z_exact, s_double = res["log"]
+    computed = np.all(np.isfinite(z_exact), axis=1) & (s_double != code["ERR_STATE"])
+    outside = np.any(np.abs(z_exact) >= kb, axis=1) & computed
+    unsafe, refused = {}, {}
+    barrier = code["ERR_BARRIER"]
+    for role, (_, status) in res.items():
+        unsafe[role] = int(np.sum(outside & (status >= 0)))
+        refused[role] = int(np.sum(computed & ~outside & (status == barrier)))
+    z_f = res["f32"][0]
+    with np.errstate(all="ignore"):
+        allowed = s * rounding.amplification(z_exact, kb) * kb
+        share = np.abs(z_f - z_exact) / allowed
+    ok = computed & ~outside & np.all(np.isfinite(share), axis=1)
+    return Measured(
+        points=int(computed.sum()),
+        unsafe=unsafe,
+        beyond_margin=int(np.sum(np.any(share[ok] > 1, axis=1))),
+        refused_inside=refused,
+        exact_outside=int(outside.sum()),
+        largest_share=float(np.max(share[ok])) if ok.any() else 0.0,
+    )
+
+
+def rows(section: str, r: Measured) -> list[tuple]:
+    """Report rows (verify.report.Row arguments) for a measurement."""
+    where = (
+        f"{r.points} points with one |z_j|/kb_j within {BAND} s_j of 1, x inside kc, inputs"
+        f" rounded to float; {r.exact_outside} have some exact |z_i| >= kb_i"
+    )
+    return [
+        (section, "float build says OK where the exact |z_i| >= kb_i", r.unsafe["f32"], 0,
+         r.unsafe["f32"] == 0, where),
+        (section, "double build says OK where |z_i| >= kb_i", r.unsafe["log"], 0,
+         r.unsafe["log"] == 0, "z of the double build taken as exact"),
+        (section, "float rounding of z beyond the margin s_i G_i kb_i", r.beyond_margin, 0,
+         r.beyond_margin == 0,
+         f"largest |z_f - z| / (s_i G_i kb_i) = {r.largest_share:.3g} (the premise: <= 1)"),
+        (section, "float build refuses points whose exact z is inside", r.refused_inside["f32"],
+         None, None, "the margin's price: ERR_BARRIER within s_i G_i kb_i of a barrier"),
+    ]  # fmt: skip
