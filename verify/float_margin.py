@@ -98,17 +98,18 @@ def measure(
 def rows(section: str, r: Measured) -> list[tuple]:
     """Report rows (verify.report.Row arguments) for a measurement."""
     where = (
-        f"{r.points} points with one |z_j|/kb_j within {BAND} s_j of 1, x inside kc, inputs"
-        f" rounded to float; {r.exact_outside} have some exact |z_i| >= kb_i"
+        f"{r.points} points with one abs(z_j)/kb_j within {BAND} s_j of 1, x inside kc, inputs"
+        f" rounded to float; {r.exact_outside} have some exact abs(z_i) >= kb_i"
     )
     return [
         (section, "float build says OK where the exact |z_i| >= kb_i", r.unsafe["f32"], 0,
          r.unsafe["f32"] == 0, where),
-        (section, "double build says OK where |z_i| >= kb_i", r.unsafe["log"], 0,
-         r.unsafe["log"] == 0, "z of the double build taken as exact"),
+        (section, "double build says OK where its own |z_i| >= kb_i", r.unsafe["log"], 0,
+         r.unsafe["log"] == 0, "its z is taken as the exact one: a check of the check"),
         (section, "float rounding of z beyond the margin s_i G_i kb_i", r.beyond_margin, 0,
          r.beyond_margin == 0,
-         f"largest |z_f - z| / (s_i G_i kb_i) = {r.largest_share:.3g} (the premise: <= 1)"),
+         f"largest abs(z_f - z) / (s_i G_i kb_i) = {r.largest_share:.3g} (the premise: <= 1)"),
         (section, "float build refuses points whose exact z is inside", r.refused_inside["f32"],
-         None, None, "the margin's price: ERR_BARRIER within s_i G_i kb_i of a barrier"),
+         None, None, f"of the {r.points - r.exact_outside} inside: the margin's price, ERR_BARRIER"
+         " within s_i G_i kb_i of a barrier"),
     ]  # fmt: skip

@@ -283,7 +283,7 @@ def build(
         e = tol.normwise_error(c32[o], c64[o])
         rep.add(sec, f"{f32} vs double, {o}", e, tol.F32_VS_DOUBLE, e <= tol.F32_VS_DOUBLE)
     done("kernel back to back")
-    stage("the conservative barrier check near the barriers")
+    stage("barrier margin")
     folder = Path(generated) if generated is not None else Path("generated")
     measured = float_margin.measure(ffi, lib, cfg, manifest_of(lib), folder)
     for row in float_margin.rows("Barrier check near the barriers (float and double)", measured):
