@@ -211,8 +211,22 @@ def _defaults(cfg: Config, real: RealType) -> str:
             member, field = (
                 (p.member, p.field) if p.scalar else (f"{p.member}[{i}]", f"{p.field}[{i}]")
             )
+            if p.member in BOUNDS_ROUNDED_DOWN and real.name == "float":
+                x = _toward_zero_float(x)
             lines.append(f"    p->{member} = {_field_literal(real, field, x)};")
     return "\n".join(lines)
+
+
+# Checked bounds whose float defaults round toward zero: the build's |x_i| < kc_i and
+# |z_i| < kb_i then never admit a value beyond the config's own bound.
+BOUNDS_ROUNDED_DOWN = ("kb", "kc")
+
+
+def _toward_zero_float(v: float) -> float:
+    f = np.float32(v)
+    if abs(float(f)) > abs(v):
+        f = np.nextafter(f, np.float32(0))
+    return float(f)
 
 
 def check_init_accepts_defaults(cfg: Config, real: RealType) -> None:
@@ -329,6 +343,12 @@ def _barrier_margin_doc(build: Build, scales: tuple[float, ...] | None) -> str:
         " unit roundoffs for the check itself (codegen/rounding.py). Where that bound holds, OK"
         " means the exact |z_i| < kb_i; the price is a barrier set narrower by s_i G_i kb_i."
         " `make verify` measures both near the barriers."
+        + (
+            " The defaults of kb and kc are the config's values rounded toward zero, so the"
+            " bounds this build checks never lie beyond the config's."
+            if build.real.name == "float"
+            else ""
+        )
     )
     return "".join(f" * {line}\n" for line in textwrap.wrap(text, 92))
 

@@ -769,6 +769,12 @@ def test_params_default_equals_config(ctrl_build, clib, shipped_cfg):
     assert set(fields) == set(param_fields(Api(ffi, api.lib, DOUBLE)))
     for name in fields:
         expected = [float(real(v)) for v in as_list(getattr(expected_params, name))]
+        if name in ("kb", "kc") and real is np.float32:  # checked bounds: toward zero in float
+            values = as_list(getattr(expected_params, name))
+            expected = [
+                float(np.nextafter(real(v), real(0))) if e > v else e
+                for v, e in zip(values, expected, strict=True)
+            ]
         got = as_list(getattr(defaults, name))
         assert [v.hex() for v in got] == [v.hex() for v in expected], name
 

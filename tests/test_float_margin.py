@@ -74,3 +74,22 @@ def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
     ffi, lib = build.build(plain, tmp_path / "cffi-plain")
     r = float_margin.measure(ffi, lib, cfg, m, plain, 50_000, band_scales=s)
     assert r.unsafe["f32"] > 0
+
+
+def test_float_defaults_of_the_checked_bounds_never_lie_beyond_the_configs(clib, cfg):
+    """kb and kc of the float build's params_default are the config's values rounded toward
+    zero (the nearest float may lie above, and the check would then admit a value beyond)."""
+    ffi, lib = clib
+    b = manifest.load(GENERATED).build("f32")
+    p = ffi.new(f"{b.prefix}params_t *")
+    getattr(lib, f"{b.prefix}params_default")(p)
+    rounded_up = 0
+    for member, want in (("kb", cfg.controller.kb), ("kc", cfg.kc)):
+        for i, v in enumerate(want):
+            got = getattr(p, member)[i]
+            assert got <= v, f"{member}[{i}] = {got!r} > {v!r}"
+            assert got == float(np.float32(v)) or got == float(
+                np.nextafter(np.float32(v), np.float32(0))
+            )
+            rounded_up += float(np.float32(v)) > v
+    assert rounded_up > 0  # the paper's values include some whose nearest float lies above

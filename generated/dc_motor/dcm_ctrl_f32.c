@@ -254,9 +254,9 @@ void dcm_ctrl_f32_params_default(dcm_ctrl_f32_params_t *p)
     }
     p->c[0] = 3.0e+01f;
     p->c[1] = 5.0e+02f;
-    p->kb[0] = 1.0e-01f;
+    p->kb[0] = 9.9999994e-02f;
     p->kb[1] = 4.0e+00f;
-    p->kc[0] = 6.0e-01f;
+    p->kc[0] = 5.9999996e-01f;
     p->kc[1] = 4.0e+00f;
     p->sigma[0] = 2.0e-02f;
     p->tau[0] = 5.0e-02f;

@@ -62,7 +62,9 @@
  * twice the largest first-order rounding bound of z_i, over kb_i G_i, on seeded points of the
  * checked set, plus four unit roundoffs for the check itself (codegen/rounding.py). Where that
  * bound holds, OK means the exact |z_i| < kb_i; the price is a barrier set narrower by s_i G_i
- * kb_i. `make verify` measures both near the barriers.
+ * kb_i. `make verify` measures both near the barriers. The defaults of kb and kc are the
+ * config's values rounded toward zero, so the bounds this build checks never lie beyond the
+ * config's.
  *
  * @par Defaults
  * dcm_ctrl_f32_params_default fills the parameters with the values of dc_motor.toml, compiled

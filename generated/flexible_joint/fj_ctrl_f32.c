@@ -1223,7 +1223,7 @@ void fj_ctrl_f32_params_default(fj_ctrl_f32_params_t *p)
     p->c[1] = 8.0e+00f;
     p->c[2] = 8.0e+00f;
     p->c[3] = 8.0e+00f;
-    p->kb[0] = 2.0e-01f;
+    p->kb[0] = 1.9999999e-01f;
     p->kb[1] = 2.0e+00f;
     p->kb[2] = 1.5e+00f;
     p->kb[3] = 8.0e+00f;
