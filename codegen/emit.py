@@ -322,13 +322,14 @@ def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[float, ...]:
 
 
 def _barrier_scale_array(build: Build, scales: tuple[float, ...] | None) -> str:
+    """The s_i, at block scope in law's barrier check (MISRA C:2012 8.9)."""
     if scales is None:
         return ""
     values = ", ".join(build.real.literal(s) for s in scales)
     return (
-        "/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */\n"
-        f"static const {build.prefix}real {build.prefix}barrier_scale[{len(scales)}] = "
-        f"{{{values}}};\n"
+        "        /* s_i (the header's Checks; codegen/rounding.py) */\n"
+        f"        static const {build.prefix}real {build.prefix}barrier_scale[{len(scales)}] =\n"
+        f"            {{{values}}};\n"
     )
 
 
@@ -502,7 +503,8 @@ def render(
         if build.barrier == "quadratic":
             build = dataclasses.replace(build, barrier=comparison)
         files.update(render_controller(cfg, build, form))
-        entries.append(build.entry())
+        scales = _barrier_scales(cfg, build, form) if build.entry().constrained else ()
+        entries.append(dataclasses.replace(build.entry(), barrier_scale=scales))
     files.update(render_plant(cfg))
     files.update(render_lyapunov(cfg))
     m = manifest.create(

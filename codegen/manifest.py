@@ -86,6 +86,9 @@ class BuildEntry:
     barrier: str  # "log", "tan", "quadratic" or "normalised", or one per step joined by ","
     header: str
     source: str
+    # s_i of the conservative barrier check, |z_i| < kb_i (1 - s_i G_i) (codegen/rounding.py);
+    # empty for a build without barriers
+    barrier_scale: tuple[float, ...] = ()
 
     @property
     def macro(self) -> str:
@@ -169,7 +172,10 @@ class Manifest:
     @classmethod
     def from_text(cls, text: str) -> Manifest:
         d = json.loads(text)
-        d["builds"] = tuple(BuildEntry(**b) for b in d["builds"])
+        d["builds"] = tuple(
+            BuildEntry(**{**b, "barrier_scale": tuple(b.get("barrier_scale", ()))})
+            for b in d["builds"]
+        )
         d["runtime_params"] = tuple(d["runtime_params"])
         d["kernel_params"] = tuple(d["kernel_params"])
         d["log"] = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d["log"].items()}

@@ -15,8 +15,6 @@
 #endif
 
 #define READY_MARK 0x45485331UL  /* "EHS1": an instance that passed init */
-/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */
-static const ehs_ctrl_f32_real ehs_ctrl_f32_barrier_scale[3] = {3.6e-07f, 3.1e-06f, 7.1e-07f};
 
 /* ---- kernel: (x, yd, W1, W2, k) -> (u unsaturated, z, dW1/dt, dW2/dt) ---- */
 /* ehs_ctrl_f32_kernel_law: the CasADi Function 'law' as straight-line C.
@@ -579,6 +577,9 @@ int ehs_ctrl_f32_law(
      * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
      * z_j, every later z counts as past its barrier. */
     {
+        /* s_i (the header's Checks; codegen/rounding.py) */
+        static const ehs_ctrl_f32_real ehs_ctrl_f32_barrier_scale[3] =
+            {3.6e-07f, 3.1e-06f, 7.1e-07f};
         ehs_ctrl_f32_real amplification = 1.0e+00f;
         for (i = 0; i < 3; ++i) {
             ehs_ctrl_f32_real ratio = z[i] / c->p.kb[i];

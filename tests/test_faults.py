@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +17,7 @@ import pytest
 
 from codegen import scenario
 from codegen.manifest import BuildEntry
-from conftest import GENERATED, MANIFEST, REPO
+from conftest import MANIFEST, REPO
 from verify.reference import controller, reference_signal
 from verify.simulate import fill_params
 
@@ -353,12 +352,9 @@ def test_exactly_at_barrier_is_barrier(api, cfg, index):
     assert weights(c) == weights_of(cfg)
 
 
-def barrier_scales(api: Api) -> list[float]:
-    """s_i of the build's conservative barrier check, as its source defines them."""
-    source = (GENERATED / MANIFEST.build(api.build.name).source).read_text()
-    m = re.search(rf"{api.build.prefix}barrier_scale\[\d+\] = \{{([^}}]*)\}};", source)
-    assert m, "the build defines no barrier_scale array"
-    return [float(v.strip().rstrip("f")) for v in m.group(1).split(",")]
+def barrier_scales(api: Api) -> tuple[float, ...]:
+    """s_i of the build's conservative barrier check (its manifest entry)."""
+    return MANIFEST.build(api.build.name).barrier_scale
 
 
 def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):

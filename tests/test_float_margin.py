@@ -41,7 +41,10 @@ def test_the_header_documents_the_scales_the_source_uses(role):
     b = manifest.load(GENERATED).build(role)
     source = (GENERATED / b.source).read_text()
     header = " ".join(line.lstrip(" *") for line in (GENERATED / b.header).read_text().splitlines())
-    s = float_margin.scales_of(source, b.prefix)
+    s = np.asarray(b.barrier_scale)
+    m = re.search(rf"{b.prefix}barrier_scale\[{len(s)}\] =\s*\{{([^}}]*)\}};", source)
+    assert m, "the source defines no barrier_scale array"
+    assert np.allclose([float(v.strip().rstrip("f")) for v in m.group(1).split(",")], s, rtol=1e-6)
     m = re.search(r"s = \(([^)]*)\)", header)
     assert m, "the header states no s"
     assert np.allclose([float(v) for v in m.group(1).split(",")], s, rtol=1e-6)
@@ -56,10 +59,9 @@ def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
     the float build says OK beyond a barrier."""
     cfg = scenario.load(PAPER)
     m = manifest.load(GENERATED)
-    f32 = m.build("f32")
-    s = float_margin.scales_of((GENERATED / f32.source).read_text(), f32.prefix)
+    s = m.build("f32").barrier_scale
     ffi, lib = build.build(GENERATED, tmp_path / "cffi")
-    intact = float_margin.measure(ffi, lib, cfg, m, GENERATED, 50_000)
+    intact = float_margin.measure(ffi, lib, cfg, m, 50_000)
     assert intact.points > 1000 and intact.exact_outside > 100
     assert intact.unsafe == {"log": 0, "f32": 0}
     assert intact.beyond_margin == 0 and 0 < intact.largest_share < 1
@@ -67,12 +69,12 @@ def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
     shutil.copytree(GENERATED, plain)
     for b in m.builds:
         src = plain / b.source
-        text = re.sub(r"(barrier_scale\[\d+\] = \{)[^}]*(\};)",
+        text = re.sub(r"(barrier_scale\[\d+\] =\s*\{)[^}]*(\};)",
                       lambda g: g.group(1) + ", ".join(["0"] * len(s)) + g.group(2),
                       src.read_text())  # fmt: skip
         src.write_text(text)
     ffi, lib = build.build(plain, tmp_path / "cffi-plain")
-    r = float_margin.measure(ffi, lib, cfg, m, plain, 50_000, band_scales=s)
+    r = float_margin.measure(ffi, lib, cfg, m, 50_000)  # m: the intact scales set the band
     assert r.unsafe["f32"] > 0
 
 

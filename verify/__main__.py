@@ -408,9 +408,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if isinstance(cfg, ChainConfig):  # a plant other than the paper's: the checks of any chain
-        failed = chain_verify.run(
-            ffi, lib, cfg, man, args.out, min(args.points, 400), args.generated.resolve()
-        )
+        failed = chain_verify.run(ffi, lib, cfg, man, args.out, min(args.points, 400))
         print(f"wall time {time.perf_counter() - t0:.1f} s")
         return 1 if failed else 0
     print("running the checks:", flush=True)

@@ -248,15 +248,12 @@ def markdown(cfg: ChainConfig, rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
-def run(
-    ffi, lib, cfg: ChainConfig, m: Manifest, out: Path, count: int, generated: Path,
-    progress=print,
-) -> int:  # fmt: skip
+def run(ffi, lib, cfg: ChainConfig, m: Manifest, out: Path, count: int, progress=print) -> int:
     """Every check, the report into ``out``; returns the number of failed checks."""
     progress("kernel against the SymPy reference ...")
     rows = kernel_rows(ffi, lib, cfg, m, count)
     progress("the conservative barrier check near the barriers ...")
-    measured = float_margin.measure(ffi, lib, cfg, m, generated)
+    measured = float_margin.measure(ffi, lib, cfg, m)
     rows += [Row(*r) for r in float_margin.rows("Barrier check near the barriers", measured)]
     progress("closed loop, double and float ...")
     loop, runs = closed_loop_rows(ffi, lib, cfg, m)

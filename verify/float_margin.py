@@ -16,9 +16,7 @@ build and for the double build:
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -41,23 +39,13 @@ class Measured:
     largest_share: float  # max over points and i of |z_f - z| / (s_i G_i kb_i)
 
 
-def scales_of(source: str, prefix: str) -> np.ndarray:
-    """The s_i a build's source defines (its ``<prefix>barrier_scale`` array)."""
-    m = re.search(rf"{prefix}barrier_scale\[\d+\] = \{{([^}}]*)\}};", source)
-    if m is None:
-        raise ValueError(f"{prefix}: no barrier_scale array in the source")
-    return np.array([float(v.strip().rstrip("f")) for v in m.group(1).split(",")])
-
-
-def measure(
-    ffi, lib, cfg, m: Manifest, generated: Path, count: int = 100_000, band_scales=None
-) -> Measured:
-    """Both builds of ``generated`` (compiled into ``lib``) at ``count`` candidate points."""
+def measure(ffi, lib, cfg, m: Manifest, count: int = 100_000) -> Measured:
+    """Both builds of the generated folder of manifest ``m`` (compiled into ``lib``) at
+    ``count`` candidate points."""
     law = derive(cfg, None)
     rng = np.random.default_rng(SEED)
-    f32 = m.build("f32")
-    s = scales_of((generated / f32.source).read_text(), f32.prefix)
-    w = BAND * (s if band_scales is None else np.asarray(band_scales))
+    s = np.asarray(m.build("f32").barrier_scale)
+    w = BAND * s
     band = np.stack([1 - w, 1 + w], axis=1)
     inputs = rounding.draw(cfg, law, count, rng, band=band, every=1)
     x, yd = (np.asarray(a, dtype=np.float32).astype(float).T for a in inputs[:2])

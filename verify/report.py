@@ -284,8 +284,7 @@ def build(
         rep.add(sec, f"{f32} vs double, {o}", e, tol.F32_VS_DOUBLE, e <= tol.F32_VS_DOUBLE)
     done("kernel back to back")
     stage("barrier margin")
-    folder = Path(generated) if generated is not None else Path("generated")
-    measured = float_margin.measure(ffi, lib, cfg, manifest_of(lib), folder)
+    measured = float_margin.measure(ffi, lib, cfg, manifest_of(lib))
     for row in float_margin.rows("Barrier check near the barriers (float and double)", measured):
         rep.add(*row)
     done("barrier margin")

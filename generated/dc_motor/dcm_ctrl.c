@@ -15,8 +15,6 @@
 #endif
 
 #define READY_MARK 0x45485331UL  /* "EHS1": an instance that passed init */
-/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */
-static const dcm_ctrl_real dcm_ctrl_barrier_scale[2] = {8.9e-16, 1.5e-15};
 
 /* ---- kernel: (x, yd, W1, k) -> (u unsaturated, z, dW1/dt) ---- */
 /* dcm_ctrl_kernel_law: the CasADi Function 'law' as straight-line C.
@@ -377,6 +375,9 @@ int dcm_ctrl_law(
      * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
      * z_j, every later z counts as past its barrier. */
     {
+        /* s_i (the header's Checks; codegen/rounding.py) */
+        static const dcm_ctrl_real dcm_ctrl_barrier_scale[2] =
+            {8.9e-16, 1.5e-15};
         dcm_ctrl_real amplification = 1.0;
         for (i = 0; i < 2; ++i) {
             dcm_ctrl_real ratio = z[i] / c->p.kb[i];

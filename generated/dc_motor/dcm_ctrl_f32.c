@@ -15,8 +15,6 @@
 #endif
 
 #define READY_MARK 0x45485331UL  /* "EHS1": an instance that passed init */
-/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */
-static const dcm_ctrl_f32_real dcm_ctrl_f32_barrier_scale[2] = {4.8e-07f, 8.1e-07f};
 
 /* ---- kernel: (x, yd, W1, k) -> (u unsaturated, z, dW1/dt) ---- */
 /* dcm_ctrl_f32_kernel_law: the CasADi Function 'law' as straight-line C.
@@ -378,6 +376,9 @@ int dcm_ctrl_f32_law(
      * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
      * z_j, every later z counts as past its barrier. */
     {
+        /* s_i (the header's Checks; codegen/rounding.py) */
+        static const dcm_ctrl_f32_real dcm_ctrl_f32_barrier_scale[2] =
+            {4.8e-07f, 8.1e-07f};
         dcm_ctrl_f32_real amplification = 1.0e+00f;
         for (i = 0; i < 2; ++i) {
             dcm_ctrl_f32_real ratio = z[i] / c->p.kb[i];

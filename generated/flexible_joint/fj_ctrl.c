@@ -15,8 +15,6 @@
 #endif
 
 #define READY_MARK 0x45485331UL  /* "EHS1": an instance that passed init */
-/* s_i of the conservative barrier check (the header's Checks; codegen/rounding.py) */
-static const fj_ctrl_real fj_ctrl_barrier_scale[4] = {8.9e-16, 1.6e-15, 2e-15, 8.3e-14};
 
 /* ---- kernel: (x, yd, W1, W2, k) -> (u unsaturated, z, dW1/dt, dW2/dt) ---- */
 /* fj_ctrl_kernel_law: the CasADi Function 'law' as straight-line C.
@@ -1390,6 +1388,9 @@ int fj_ctrl_law(
      * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
      * z_j, every later z counts as past its barrier. */
     {
+        /* s_i (the header's Checks; codegen/rounding.py) */
+        static const fj_ctrl_real fj_ctrl_barrier_scale[4] =
+            {8.9e-16, 1.6e-15, 2e-15, 8.3e-14};
         fj_ctrl_real amplification = 1.0;
         for (i = 0; i < 4; ++i) {
             fj_ctrl_real ratio = z[i] / c->p.kb[i];
