@@ -183,9 +183,7 @@ def _runtime_value(cfg, member: str):
     raise KeyError(member)
 
 
-def draw(
-    cfg, law, count: int, rng, band=(NEAR_BARRIER, 1.0), every: int = 2
-) -> list[np.ndarray]:
+def draw(cfg, law, count: int, rng, band=(NEAR_BARRIER, 1.0), every: int = 2) -> list[np.ndarray]:
     """``count`` candidate points (before the bound and finiteness filter): every ``every``-th
     has one |z_j| / kb_j uniform in ``band`` (one (low, high) pair, or one per step), the
     others |z_j| <= kb_j."""
