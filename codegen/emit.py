@@ -260,7 +260,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
     params, entries = runtime(d), kernel(d.chain)
     params_by_member = {p.member: p for p in params}
     lit = build.real.literal
-    scales = _barrier_scales(cfg, build, form) if build.entry().constrained else None
+    scales, points = _barrier_scales(cfg, build, form) if build.entry().constrained else (None, 0)
     common = dict(
         banner=banner(cfg),
         prefix=build.prefix,
@@ -276,7 +276,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
             build.barrier, f"barrier Lyapunov functions per step: {build.barrier}"
         ),
         constrained=int(build.entry().constrained),
-        barrier_margin_doc=_barrier_margin_doc(build, scales),
+        barrier_margin_doc=_barrier_margin_doc(build, scales, points),
         nk=len(entries),
         **runtime_text.header_snippets(d, build.prefix, build.real),
         kernel_enum=_kernel_enum(build, entries),
@@ -308,11 +308,12 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
     return {build.header: header, build.source: source}
 
 
-_SCALES: dict[tuple, tuple[float, ...]] = {}
+_SCALES: dict[tuple, tuple[tuple[float, ...], int]] = {}
 
 
-def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[float, ...]:
-    """The build's barrier check scales s_i (codegen.rounding), computed once per config."""
+def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[tuple[float, ...], int]:
+    """The build's barrier check scales s_i (codegen.rounding) and the number of points they
+    come from, computed once per config."""
     key = (manifest.c_digest(cfg), build.barrier, build.real.name, form)
     if key not in _SCALES:
         f = kernel_function(cfg, build.barrier, form)
@@ -333,17 +334,21 @@ def _barrier_scale_array(build: Build, scales: tuple[float, ...] | None) -> str:
     )
 
 
-def _barrier_margin_doc(build: Build, scales: tuple[float, ...] | None) -> str:
+def _barrier_margin_doc(build: Build, scales: tuple[float, ...] | None, points: int) -> str:
     if scales is None:
         return ""
     text = (
         f"The barrier check allows for this build's rounding ({build.real.name}): it refuses"
         " |z_i| >= kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1),"
         f" s = ({', '.join(f'{v:.2g}' for v in scales)}). s_i is twice the largest first-order"
-        " rounding bound of z_i, over kb_i G_i, on seeded points of the checked set, plus four"
-        " unit roundoffs for the check itself (codegen/rounding.py). Where that bound holds, OK"
-        " means the exact |z_i| < kb_i; the price is a barrier set narrower by s_i G_i kb_i."
-        " `make verify` measures both near the barriers."
+        " rounding bound of z_i over kb_i G_i (every operation rounded at most twice, libm"
+        " within glibc's ulp bounds, terms in u^2 neglected), plus four unit roundoffs for the"
+        f" check itself, found on {points} seeded points of the set it was sampled from: y_d on"
+        " the config's reference, |z_j| <= kb_j, x inside kc, the weights W0 + N(0, 10) per"
+        " entry, the config's parameters (codegen/rounding.py). It is a sampled supremum, not a"
+        " proof; weights far outside that spread or other run-time parameters may need a wider"
+        " margin. Where the bound holds, OK means the exact |z_i| < kb_i; the price is a barrier"
+        " set narrower by s_i G_i kb_i. `make verify` measures both near the barriers."
         + (
             " The defaults of kb and kc are the config's values rounded toward zero, so the"
             " bounds this build checks never lie beyond the config's."
@@ -503,7 +508,7 @@ def render(
         if build.barrier == "quadratic":
             build = dataclasses.replace(build, barrier=comparison)
         files.update(render_controller(cfg, build, form))
-        scales = _barrier_scales(cfg, build, form) if build.entry().constrained else ()
+        scales = _barrier_scales(cfg, build, form)[0] if build.entry().constrained else ()
         entries.append(dataclasses.replace(build.entry(), barrier_scale=scales))
     files.update(render_plant(cfg))
     files.update(render_lyapunov(cfg))

@@ -4,30 +4,36 @@ The barrier check compares the computed z_i with kb_i. Computed in float (unit r
 u = 2^-24), z_i = x_i - alpha_{i-1} carries the rounding of every operation of alpha_{i-1},
 amplified by cancellation and by the 1/(kb^2 - z^2) terms near the barriers; the adversarial
 pass of issue 14 found float reporting OK where double had |z_3| > kb_3. So each constrained
-build checks |z_i| < (1 - m_i) kb_i, with a margin m_i from a first-order error analysis:
+build checks |z_i| < kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1):
 
 * **Error model.** The kernel is CasADi's instruction list, printed in that order (codegen
   .cprint). Each operation's result is rounded at most twice (a division the printer turns into
-  a shared reciprocal and a product rounds twice; libm's exp and sqrt are within one ulp), so
-  fl(v) = v (1 + d) with |d| <= 2u per operation. The inputs x, y_d and W are the build's own
-  values (exact); the kernel constants k, computed by init in the build's type from at most a
-  few operations, carry |d| <= K_INPUT_ROUNDINGS u.
+  a shared reciprocal and a product rounds twice), so fl(v) = v (1 + d) with |d| <= 2u; a libm
+  function's result is within its error bound in ulps (:data:`LIBM_ULPS`, glibc's; one ulp is
+  at most 2u). The inputs x, y_d and W are the build's own values (exact); the kernel constants
+  k, computed by init in the build's type from a few operations, carry |d| <= K_INPUT_ROUNDINGS
+  u. Compiled without -ffast-math (the runtime refuses -ffinite-math-only; -fassociative-math
+  would reorder the list and void the model); FMA contraction only removes roundings.
 * **First-order bound.** To first order in u, |fl(z_i) - z_i| <= E_i = sum_v rho_v |dz_i/dv| |v|
   over every intermediate v, with rho_v its relative rounding bound. The adjoints dz_i/dv of
   all intermediates come from one reverse sweep over the instruction list (:func:`first_order
   _bound`); terms of order u^2 are neglected.
-* **Over which set.** E_i depends on the point. The margin takes the largest E_i / kb_i over
-  :data:`SAMPLES` seeded points of the checked set (:func:`sample`): y_d on the reference, each
-  |z_j| <= kb_j (half of the points with one z_j within 2 % of its barrier), the weights W0 plus
-  N(0, 10) per entry, x_i = alpha_{i-1} + z_i within its bound kc_i, every output finite. That
-  largest value is an estimate of a supremum, not a proof; SAFETY covers points the sample
-  missed, and `make verify` measures the claim on fresh points.
-* **Margin.** m_i = SAFETY max E_i / kb_i + 2u (the product (1 - m_i) kb_i rounds once more,
-  and kb_i itself is the build's rounding of the config's value), rounded up to two significant
-  digits. Then wherever E_i <= SAFETY max E_i / kb_i kb_i, a build that says OK has the exact
-  |z_i| < kb_i.
+* **Over which set.** E_i depends on the point, and grows near the earlier barriers as G_i
+  (alpha_{i-1} holds derivatives of 1/(kb_j^2 - z_j^2)). The scale takes the largest
+  E_i / (kb_i G_i) over up to :data:`SAMPLES` (at least :data:`MIN_POINTS`) seeded points of
+  the set it is sampled from (:func:`sample`): y_d on the config's reference, each |z_j| <= kb_j
+  (half of the points with one z_j within 2 % of its barrier), the weights W0 plus N(0, 10) per
+  entry, x_i = alpha_{i-1} + z_i inside its bound kc_i, every output finite, the config's own
+  parameters. That largest value is an estimate of a supremum, not a proof; SAFETY covers
+  points the sample missed, and `make verify` measures the claim on fresh points. Weights far
+  outside that spread (|W| ~ 1e4 for the paper's config) or other run-time parameters are not
+  covered: there the scale may be too small.
+* **Scale.** s_i = SAFETY max E_i / (kb_i G_i) + 4u (the check computes kb_i (1 - s_i G_i) in
+  three roundings, and kb_i itself is the build's rounding of the config's value), rounded up
+  to two significant digits. Then wherever E_i <= SAFETY max(E_i / (kb_i G_i)) kb_i G_i, a build
+  that says OK has the exact |z_i| < kb_i.
 
-The same holds for double, whose margins are about 1e-9 of float's.
+The same holds for double, whose scales are about 1e-9 of float's.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ UNIT_ROUNDOFF = {"double": 2.0**-53, "float": 2.0**-24}
 ROUNDINGS_PER_OPERATION = 2  # a shared reciprocal: 1/b, then a * (1/b); libm within 1 ulp
 K_INPUT_ROUNDINGS = 8  # init computes each kernel constant from a few fields in the build's type
 SAMPLES = 10_000
+MIN_POINTS = 1_000  # fewer points of the checked set: the sampled supremum means little
 MAX_BATCHES = 8
 SEED = 14
 SAFETY = 2.0
@@ -52,9 +59,25 @@ WEIGHT_SPREAD = 10.0  # standard deviation of the sampled weights around W0
 NEAR_BARRIER = 0.98  # half of the points have one |z_j| in [0.98, 1] kb_j
 
 # Operations that round (their result is a new float) and those that are exact.
-_EXACT = {ca.OP_NEG, ca.OP_FABS, ca.OP_ASSIGN, ca.OP_LE, ca.OP_LT, ca.OP_NOT, ca.OP_SIGN,
-          ca.OP_IF_ELSE_ZERO, ca.OP_TWICE}  # fmt: skip
-_TWO_ARGS = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_LE, ca.OP_LT, ca.OP_IF_ELSE_ZERO}
+_EXACT = {ca.OP_NEG, ca.OP_FABS, ca.OP_ASSIGN, ca.OP_LE, ca.OP_LT, ca.OP_EQ, ca.OP_NE,
+          ca.OP_NOT, ca.OP_AND, ca.OP_OR, ca.OP_SIGN, ca.OP_IF_ELSE_ZERO, ca.OP_TWICE,
+          ca.OP_FMIN, ca.OP_FMAX}  # fmt: skip
+_TWO_ARGS = {ca.OP_ADD, ca.OP_SUB, ca.OP_MUL, ca.OP_DIV, ca.OP_LE, ca.OP_LT, ca.OP_EQ, ca.OP_NE,
+             ca.OP_AND, ca.OP_OR, ca.OP_IF_ELSE_ZERO, ca.OP_POW, ca.OP_CONSTPOW, ca.OP_FMIN,
+             ca.OP_FMAX}  # fmt: skip
+# libm's error bound in ulps (glibc's own tables for the float functions: tanhf 2, the others
+# at most 1; sqrt is correctly rounded). One ulp is at most 2u relative, so a function's
+# result is within 2u per ulp; every other operation rounds once (twice for a shared
+# reciprocal): ROUNDINGS_PER_OPERATION u.
+LIBM_ULPS = {ca.OP_EXP: 1, ca.OP_SQRT: 0.5, ca.OP_SIN: 1, ca.OP_COS: 1, ca.OP_LOG: 1,
+             ca.OP_TANH: 2, ca.OP_POW: 1, ca.OP_CONSTPOW: 1}  # fmt: skip
+
+
+def rounding_of(op: int, u: float) -> float:
+    """The relative error bound of one operation's result."""
+    if op in _EXACT:
+        return 0.0
+    return max(ROUNDINGS_PER_OPERATION, 2 * LIBM_ULPS.get(op, 0)) * u
 
 
 def _value(op: int, a: list[np.ndarray], constant: float, npts: int) -> np.ndarray:
@@ -82,6 +105,14 @@ def _value(op: int, a: list[np.ndarray], constant: float, npts: int) -> np.ndarr
         ca.OP_SIGN: lambda: np.sign(x),
         ca.OP_LE: lambda: (x <= y).astype(float),
         ca.OP_LT: lambda: (x < y).astype(float),
+        ca.OP_EQ: lambda: (x == y).astype(float),
+        ca.OP_NE: lambda: (x != y).astype(float),
+        ca.OP_AND: lambda: ((x != 0) & (y != 0)).astype(float),
+        ca.OP_OR: lambda: ((x != 0) | (y != 0)).astype(float),
+        ca.OP_POW: lambda: x**y,
+        ca.OP_CONSTPOW: lambda: x**y,
+        ca.OP_FMIN: lambda: np.minimum(x, y),
+        ca.OP_FMAX: lambda: np.maximum(x, y),
         ca.OP_NOT: lambda: (x == 0).astype(float),
         ca.OP_IF_ELSE_ZERO: lambda: np.where(x != 0, y, 0.0),
     }
@@ -129,16 +160,22 @@ def _partials(op: int, a: list[np.ndarray], v: np.ndarray) -> list:
         return [np.sign(x)]
     if op == ca.OP_IF_ELSE_ZERO:
         return [0.0, (x != 0).astype(float)]
+    if op in (ca.OP_POW, ca.OP_CONSTPOW):
+        return [y * x ** (y - 1), v * np.log(np.abs(x))]
+    if op == ca.OP_FMIN:
+        return [(x <= y).astype(float), (x > y).astype(float)]
+    if op == ca.OP_FMAX:
+        return [(x >= y).astype(float), (x < y).astype(float)]
     return [0.0] * len(a)  # comparisons, not, sign: piecewise constant
 
 
 def first_order_bound(
-    f: ca.Function, inputs: list[np.ndarray], output: int, rho: dict[int, float], rho_input
+    f: ca.Function, inputs: list[np.ndarray], output: int, rho, rho_input
 ) -> np.ndarray:
     """(points, size of output ``output``): sum over intermediates v of rho |d out / dv| |v|.
 
-    ``inputs[i]`` is (size of input i, points); ``rho[op]`` the relative rounding bound of an
-    operation's result (absent: exact); ``rho_input(i)`` that of input i's entries.
+    ``inputs[i]`` is (size of input i, points); ``rho(op)`` the relative rounding bound of an
+    operation's result; ``rho_input(i)`` that of input i's entries.
     """
     npts = inputs[0].shape[1]
     values, args, ops, weight = [], [], [], []
@@ -154,7 +191,7 @@ def first_order_bound(
             else:
                 used = tuple(register[i] for i in (a[:2] if op in _TWO_ARGS else a[:1]))
                 v = _value(op, [values[i] for i in used], float(f.instruction_constant(k)), npts)
-                r = 0.0 if op in _EXACT else rho.get(op, rho["default"])
+                r = rho(op)
             values.append(v)
             args.append(used)
             ops.append(op)
@@ -242,7 +279,7 @@ def relative_bound(cfg, f: ca.Function, inputs: list[np.ndarray], real: str) -> 
         f,
         inputs,
         1,  # z
-        {"default": ROUNDINGS_PER_OPERATION * u},
+        lambda op: rounding_of(op, u),
         lambda i: K_INPUT_ROUNDINGS * u if i == k_index else 0.0,
     )
     return E / _runtime_value(cfg, "kb")
@@ -263,12 +300,21 @@ def amplification(z: np.ndarray, kb: np.ndarray) -> np.ndarray:
     return G
 
 
-def barrier_scales(cfg, f: ca.Function, law, real: str) -> tuple[float, ...]:
+def barrier_scales(cfg, f: ca.Function, law, real: str) -> tuple[tuple[float, ...], int]:
     """s_i, per step, of the check |z_i| < kb_i (1 - s_i G_i): SAFETY sup_S (E_i / kb_i) / G_i
-    + 4u (the check's own three roundings), rounded up to two digits."""
+    + 4u (the check's own three roundings), rounded up to two digits; and the number of points
+    of S they come from. ValueError if S yields fewer than MIN_POINTS."""
     pts = sample(cfg, law)
+    count = pts[0].shape[1]
+    if count < MIN_POINTS:
+        raise ValueError(
+            f"{cfg.name}: the barrier check's rounding margin needs at least {MIN_POINTS} seeded"
+            f" points with every |z_j| <= kb_j and x inside kc; only {count} of"
+            f" {MAX_BATCHES * SAMPLES} candidates were (kc too tight for kb and the reference,"
+            " or gains so large that alpha leaves kc)"
+        )
     rel = relative_bound(cfg, f, pts, real)
-    z = np.asarray(ca.Function("z", law.inputs, [law.z]).map(pts[0].shape[1])(*pts)).T
+    z = np.asarray(ca.Function("z", law.inputs, [law.z]).map(count)(*pts)).T
     worst = np.max(rel / amplification(z, _runtime_value(cfg, "kb")), axis=0)
     u = UNIT_ROUNDOFF[real]
-    return tuple(_round_up(SAFETY * float(w) + 4 * u) for w in worst)
+    return tuple(_round_up(SAFETY * float(w) + 4 * u) for w in worst), count

@@ -59,10 +59,14 @@
  * init refuses kb_i > kc_i: a barrier set wider than the bounds it protects.
  * The barrier check allows for this build's rounding (float): it refuses |z_i| >= kb_i (1 -
  * s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), s = (3.6e-07, 3.1e-06,
- * 7.1e-07). s_i is twice the largest first-order rounding bound of z_i, over kb_i G_i, on
- * seeded points of the checked set, plus four unit roundoffs for the check itself
- * (codegen/rounding.py). Where that bound holds, OK means the exact |z_i| < kb_i; the price is
- * a barrier set narrower by s_i G_i kb_i. `make verify` measures both near the barriers. The
+ * 7.1e-07). s_i is twice the largest first-order rounding bound of z_i over kb_i G_i (every
+ * operation rounded at most twice, libm within glibc's ulp bounds, terms in u^2 neglected),
+ * plus four unit roundoffs for the check itself, found on 10000 seeded points of the set it
+ * was sampled from: y_d on the config's reference, |z_j| <= kb_j, x inside kc, the weights W0
+ * + N(0, 10) per entry, the config's parameters (codegen/rounding.py). It is a sampled
+ * supremum, not a proof; weights far outside that spread or other run-time parameters may need
+ * a wider margin. Where the bound holds, OK means the exact |z_i| < kb_i; the price is a
+ * barrier set narrower by s_i G_i kb_i. `make verify` measures both near the barriers. The
  * defaults of kb and kc are the config's values rounded toward zero, so the bounds this build
  * checks never lie beyond the config's.
  *

@@ -4,6 +4,7 @@ the float build never says OK where the exact |z_i| >= kb_i, while the plain che
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 
@@ -13,7 +14,7 @@ import pytest
 
 from codegen import manifest, rounding, scenario
 from conftest import GENERATED, PAPER
-from verify import build, float_margin
+from verify import build, float_margin, kernel
 
 
 def test_first_order_bound_of_a_small_function():
@@ -22,7 +23,7 @@ def test_first_order_bound_of_a_small_function():
     f = ca.Function("f", [x, y, w], [x * y + w])
     pts = [np.array([[3.0, -2.0]]), np.array([[5.0, 7.0]]), np.array([[-14.0, 1.0]])]
     rho = 1e-3
-    got = rounding.first_order_bound(f, pts, 0, {"default": rho}, lambda i: 0.0)[:, 0]
+    got = rounding.first_order_bound(f, pts, 0, lambda op: rho, lambda i: 0.0)[:, 0]
     xy = pts[0][0] * pts[1][0]
     # rounding of x y propagates with d f / d(xy) = 1; rounding of the sum is the sum itself
     assert got == pytest.approx(rho * (np.abs(xy) + np.abs(xy + pts[2][0])), rel=1e-15)
@@ -32,8 +33,121 @@ def test_inputs_count_with_their_own_rounding():
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     f = ca.Function("f", [x, y], [x - y])
     pts = [np.array([[2.0]]), np.array([[1.5]])]
-    got = rounding.first_order_bound(f, pts, 0, {"default": 0.0}, lambda i: 0.1 if i else 0.0)
+    got = rounding.first_order_bound(f, pts, 0, lambda op: 0.0, lambda i: 0.1 if i else 0.0)
     assert got[0, 0] == pytest.approx(0.1 * 1.5)  # only y is rounded, by 10 %
+
+
+def replayed_bound(f: ca.Function, pts: list[np.ndarray], rho, rho_input) -> np.ndarray:
+    """The same bound another way: replay the instruction list in SX with a symbol d_k
+    multiplying every rounded result, and let CasADi differentiate z by d at d = 0."""
+    ins = f.sx_in()
+    reg, outs, deltas, weights = {}, {}, [], []
+    binary = {
+        ca.OP_ADD: lambda x, y: x + y,
+        ca.OP_SUB: lambda x, y: x - y,
+        ca.OP_MUL: lambda x, y: x * y,
+        ca.OP_DIV: lambda x, y: x / y,
+        ca.OP_CONSTPOW: lambda x, y: x**y,
+        ca.OP_POW: lambda x, y: x**y,
+        ca.OP_FMIN: ca.fmin,
+        ca.OP_FMAX: ca.fmax,
+        ca.OP_LE: lambda x, y: x <= y,
+        ca.OP_LT: lambda x, y: x < y,
+        ca.OP_IF_ELSE_ZERO: lambda x, y: ca.if_else(x, y, 0),
+    }
+    unary = {ca.OP_NEG: lambda x: -x, ca.OP_SQ: lambda x: x * x, ca.OP_TWICE: lambda x: 2 * x,
+             ca.OP_INV: lambda x: 1 / x, ca.OP_EXP: ca.exp, ca.OP_SQRT: ca.sqrt, ca.OP_SIN: ca.sin,
+             ca.OP_COS: ca.cos, ca.OP_TANH: ca.tanh, ca.OP_LOG: ca.log, ca.OP_FABS: ca.fabs,
+             ca.OP_ASSIGN: lambda x: x, ca.OP_NOT: ca.logic_not, ca.OP_SIGN: ca.sign}  # fmt: skip
+    for k in range(f.n_instructions()):
+        op, a, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            outs[(o[0], o[1])] = reg[a[0]]
+            continue
+        if op == ca.OP_INPUT:
+            v, r = ins[a[0]][a[1]], rho_input(a[0])
+        elif op == ca.OP_CONST:
+            v, r = ca.SX(float(f.instruction_constant(k))), rho(op)
+        elif op in binary:
+            v, r = binary[op](reg[a[0]], reg[a[1]]), rho(op)
+        else:
+            v, r = unary[op](reg[a[0]]), rho(op)
+        if r:
+            d = ca.SX.sym(f"d{k}")
+            deltas.append(d)
+            weights.append(r)
+            v = v * (1 + d)
+        reg[o[0]] = v
+    n = f.size1_out(1)
+    z = ca.vertcat(*[outs[(1, e)] for e in range(n)])
+    D = ca.vertcat(*deltas)
+    J = ca.Function("J", [*ins, D], [ca.jacobian(z, D)])
+    npts = pts[0].shape[1]
+    Jm = np.asarray(J.map(npts)(*pts, np.zeros((len(deltas), npts)))).reshape(n, npts, -1)
+    return np.einsum("ipk,k->pi", np.abs(Jm), np.array(weights))
+
+
+def test_the_bound_of_the_paper_kernel_equals_casadis_own_differentiation(cfg):
+    """first_order_bound's reverse sweep against CasADi's AD of a perturbed replay, at points
+    of the sampled set (float's rounding model, the kernel constants within 8 u)."""
+    from codegen.backstepping import derive
+    from codegen.emit import kernel_function
+
+    f, law = kernel_function(cfg, "log"), derive(cfg, "log")
+    pts = [a[:, :400] for a in rounding.sample(cfg, law, count=2000)]
+    u, k_input = rounding.UNIT_ROUNDOFF["float"], len(pts) - 1
+    rho = lambda op: rounding.rounding_of(op, u)  # noqa: E731
+    rho_input = lambda i: rounding.K_INPUT_ROUNDINGS * u if i == k_input else 0.0  # noqa: E731
+    ours = rounding.first_order_bound(f, pts, 1, rho, rho_input)
+    np.testing.assert_allclose(ours, replayed_bound(f, pts, rho, rho_input), rtol=1e-10)
+
+
+def test_powers_minima_and_tanh_have_an_error_model():
+    """Operations a chain's formulas may use (x ** 1.5 is CONSTPOW, fmin, tanh with glibc's
+    2-ulp tanhf) are modelled, and the bound equals CasADi's differentiation of the replay."""
+    x, y = ca.SX.sym("x", 2), ca.SX.sym("y", 1)
+    out = ca.vertcat(ca.fmin(x[0] ** 1.5, y) + ca.tanh(x[1] * y), ca.fmax(x[0], x[1]) ** y)
+    f = ca.Function("f", [x, y], [y, out])  # output 1 is the one the bound reads
+    pts = [np.array([[0.3, 2.0, 4.0], [1.5, -0.7, 0.2]]), np.array([[0.9, 1.1, 3.0]])]
+    u = 2.0**-24
+    rho = lambda op: rounding.rounding_of(op, u)  # noqa: E731
+    ours = rounding.first_order_bound(f, pts, 1, rho, lambda i: 0.0)
+    np.testing.assert_allclose(ours, replayed_bound(f, pts, rho, lambda i: 0.0), rtol=1e-12)
+    assert rounding.rounding_of(ca.OP_TANH, u) == 4 * u  # glibc's tanhf: 2 ulps
+
+
+def test_too_few_points_of_the_checked_set_is_refused(cfg, monkeypatch):
+    """A config whose bounds leave almost no sampled point gets an error naming the rule, not
+    a margin from three points."""
+    from codegen.backstepping import derive
+    from codegen.emit import kernel_function
+
+    monkeypatch.setattr(rounding, "MIN_POINTS", 10**9)
+    with pytest.raises(ValueError, match="needs at least 1000000000 seeded points"):
+        rounding.barrier_scales(cfg, kernel_function(cfg, "log"), derive(cfg, "log"), "float")
+
+
+@pytest.mark.slow
+def test_the_float_rounding_stays_within_the_first_order_bound(clib, cfg):
+    """At points of the sampled set, rounded to float: the compiled float build's z against the
+    double build's, within E (first-order, so no more than about 1e-6 relative slack)."""
+    from codegen.backstepping import derive
+    from codegen.emit import kernel_function
+
+    ffi, lib = clib
+    m = manifest.load(GENERATED)
+    f, law = kernel_function(cfg, "log"), derive(cfg, "log")
+    pts = [np.asarray(a, dtype=np.float32).astype(float) for a in rounding.sample(cfg, law, 3000)]
+    E = rounding.relative_bound(cfg, f, pts, "float") * np.asarray(cfg.controller.kb)
+    x, yd, w = pts[0].T, pts[1].T, [a.T for a in pts[2:-1]]
+    z = {}
+    for role in ("log", "f32"):
+        b = m.build(role)
+        p = kernel.law_points(ffi, lib, b.prefix, cfg, x, yd, w, b.real)
+        z[role] = p[1]
+    err = np.abs(z["f32"] - z["log"])
+    assert err.max() > 0  # float does round
+    assert np.all(err <= E * (1 + 1e-6)), float(np.max(err / E))
 
 
 @pytest.mark.parametrize("role", ["log", "f32"])
@@ -76,6 +190,21 @@ def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
     ffi, lib = build.build(plain, tmp_path / "cffi-plain")
     r = float_margin.measure(ffi, lib, cfg, m, 50_000)  # m: the intact scales set the band
     assert r.unsafe["f32"] > 0
+    # and a margin 30 times too small shows as rounding beyond it
+    thin = tmp_path / "thin"
+    shutil.copytree(GENERATED, thin)
+    for b in m.builds:
+        src = thin / b.source
+        text = re.sub(r"(barrier_scale\[\d+\] =\s*\{)[^}]*(\};)",
+                      lambda g, b=b: g.group(1) + ", ".join(repr(v / 30) for v in b.barrier_scale)
+                      + g.group(2), src.read_text())  # fmt: skip
+        src.write_text(text)
+    thin_m = dataclasses.replace(m, builds=tuple(
+        dataclasses.replace(b, barrier_scale=tuple(v / 30 for v in b.barrier_scale))
+        for b in m.builds))  # fmt: skip
+    ffi, lib = build.build(thin, tmp_path / "cffi-thin")
+    r = float_margin.measure(ffi, lib, cfg, thin_m, 50_000)
+    assert r.beyond_margin > 0 and r.largest_share > 1
 
 
 def test_float_defaults_of_the_checked_bounds_never_lie_beyond_the_configs(clib, cfg):

@@ -37,6 +37,7 @@ class Measured:
     refused_inside: dict[str, int]  # per build role: ERR_BARRIER with every exact |z_i| < kb_i
     exact_outside: int  # points whose exact z has some |z_i| >= kb_i
     largest_share: float  # max over points and i of |z_f - z| / (s_i G_i kb_i)
+    near: tuple[int, ...]  # points with |z_j| / kb_j within BAND s_j of 1, per step j
 
 
 def measure(ffi, lib, cfg, m: Manifest, count: int = 100_000) -> Measured:
@@ -80,20 +81,23 @@ def measure(ffi, lib, cfg, m: Manifest, count: int = 100_000) -> Measured:
         refused_inside=refused,
         exact_outside=int(outside.sum()),
         largest_share=float(np.max(share[ok])) if ok.any() else 0.0,
+        near=tuple(
+            int(v) for v in np.sum(computed[:, None] & (np.abs(np.abs(z_exact) / kb - 1) <= w), 0)
+        ),
     )
 
 
 def rows(section: str, r: Measured) -> list[tuple]:
     """Report rows (verify.report.Row arguments) for a measurement."""
+    near = ", ".join(f"z{j + 1}: {c}" for j, c in enumerate(r.near))
     where = (
-        f"{r.points} points with one abs(z_j)/kb_j within {BAND} s_j of 1, x inside kc, inputs"
-        f" rounded to float; {r.exact_outside} have some exact abs(z_i) >= kb_i"
+        f"{r.points} points with one abs(z_j)/kb_j within {BAND} s_j of 1 ({near}), x inside kc,"
+        f" inputs rounded to float, the config's parameters; {r.exact_outside} have some exact"
+        " abs(z_i) >= kb_i (the double build's z, whose own bound is ~1e-9 of float's margin)"
     )
     return [
         (section, "float build says OK where the exact |z_i| >= kb_i", r.unsafe["f32"], 0,
          r.unsafe["f32"] == 0, where),
-        (section, "double build says OK where its own |z_i| >= kb_i", r.unsafe["log"], 0,
-         r.unsafe["log"] == 0, "its z is taken as the exact one: a check of the check"),
         (section, "float rounding of z beyond the margin s_i G_i kb_i", r.beyond_margin, 0,
          r.beyond_margin == 0,
          f"largest abs(z_f - z) / (s_i G_i kb_i) = {r.largest_share:.3g} (the premise: <= 1)"),

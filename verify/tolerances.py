@@ -45,11 +45,13 @@ REFERENCE_RTOL, REFERENCE_ATOL = 1e-13, 1e-15
 # refuses |z_i| >= kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2. s_i is derived
 # at generate time (codegen/rounding.py): a first-order rounding bound E_i of z_i (each
 # operation of CasADi's instruction list rounded at most twice, u = 2^-24 in float, 2^-53 in
-# double; the kernel constants within 8 u; O(u^2) neglected), the largest E_i / (kb_i G_i)
-# over 10,000 seeded points of the checked set, times 2, plus 4 u for the check's own
-# rounding. G_i carries the growth of E_i near earlier barriers (E_i / kb_i alone has a heavy
-# tail: its largest value grew with the sample; over G_i^2 its largest is within 1.5x of its
-# 99th percentile). It is no tolerance of a comparison: `make verify` (verify/float_margin.py)
+# double; libm within glibc's ulp bounds; the kernel constants within 8 u; O(u^2)
+# neglected), the largest E_i / (kb_i G_i) over up to 10,000 (at least 1,000) seeded points of
+# the set it is sampled from (weights W0 + N(0, 10), the config's parameters), times 2, plus
+# 4 u for the check's own rounding. G_i carries the growth of E_i near earlier barriers
+# (E_i / kb_i alone has a heavy tail: its largest value grew with the sample; over G_i its
+# largest is within 1.5x of its 99th percentile). A sampled supremum, not a proof. It is no
+# tolerance of a comparison: `make verify` (verify/float_margin.py)
 # counts, near the barriers, OK where the exact |z_i| >= kb_i (must be 0) and float rounding of
 # z beyond s_i G_i kb_i (the premise; must be 0), and reports the points the margin refuses.
 
