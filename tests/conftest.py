@@ -2,6 +2,12 @@
 
 Tests name a controller build by its role; its prefix, files and macros come from the committed
 generated/manifest.json (:data:`MANIFEST`), never from a literal.
+
+``EHS_TEST_GENERATED=<folder>`` points the suite (:data:`GENERATED`) at another copy of
+generated/, as mutation testing (``python -m verify.mutants``) does with a mutated one: the
+byte-for-byte guard is then skipped (the copy is deliberately not what the generator writes),
+and the tests marked ``drift`` (those that fail on any byte change of the folder) are to be
+deselected with ``-m "not drift"``.
 """
 
 from __future__ import annotations
@@ -17,13 +23,19 @@ from codegen import config, emit, manifest, scenario
 from verify import build
 
 REPO = Path(__file__).resolve().parents[1]
-GENERATED = REPO / "generated"
+GENERATED_ENV = "EHS_TEST_GENERATED"
+# the folder under test: generated/, or a (mutated) copy of it named by $EHS_TEST_GENERATED
+OTHER_GENERATED = os.environ.get(GENERATED_ENV) or None
+GENERATED = Path(OTHER_GENERATED).resolve() if OTHER_GENERATED else REPO / "generated"
 PAPER = REPO / "configs" / "paper.toml"
 
 
 def _guard() -> str | None:
     """Why generated/ cannot be tested (it must hold the C of configs/paper.toml: the tests'
-    numbers are that scenario's), as the guard's one line; None if it can."""
+    numbers are that scenario's), as the guard's one line; None if it can. A folder named by
+    $EHS_TEST_GENERATED need only have a readable manifest."""
+    if OTHER_GENERATED:  # its manifest was read at import (MANIFEST)
+        return None
     try:
         emit.require_current(GENERATED, scenario.load(PAPER), "configs/paper.toml")
     except ValueError as e:
@@ -41,7 +53,9 @@ def pytest_configure(config) -> None:
 # has stopped the session already).
 try:
     MANIFEST = manifest.load(GENERATED)
-except manifest.StaleError:
+except manifest.StaleError as e:
+    if OTHER_GENERATED:  # no guard would say why: stop here, one line
+        raise pytest.UsageError(f"{GENERATED_ENV}={OTHER_GENERATED}: {e}") from None
     MANIFEST = None
 IN_CI = os.environ.get("CI", "").lower() == "true"
 

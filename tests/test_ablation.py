@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import GENERATED
 from verify import ablation, build, kernel, points
 from verify import tolerances as tol
 
@@ -37,7 +37,7 @@ def test_the_normalised_build_is_the_normalised_law(cfg, normalised):
 
 
 def _task(cfg, cffi_cache, variant):
-    libs = (("generated", str(REPO / "generated")), ("normalised", ""))
+    libs = (("generated", str(GENERATED)), ("normalised", ""))
     return ablation.Task(cfg, variant, ablation.Scenario(), libs, str(cffi_cache))
 
 
@@ -60,7 +60,7 @@ def _table(cfg, cffi_cache, scenario):
         return {
             o.variant: o
             for o in ablation._run_all(
-                cfg, REPO / "generated", cffi_cache, ex,
+                cfg, GENERATED, cffi_cache, ex,
                 [(v, scenario) for v in ("derived", "networks off")],
             )
         }  # fmt: skip

@@ -9,11 +9,10 @@ import shutil
 import pytest
 
 from codegen import emit, manifest
-from conftest import MANIFEST, REPO
+from conftest import GENERATED, MANIFEST, REPO
 from verify import build
 from verify.__main__ import main as verify_main
 
-GENERATED = REPO / "generated"
 CONFIG = REPO / "configs" / "paper.toml"
 
 
@@ -80,6 +79,7 @@ def report_args(tmp_path, generated, cache):
 
 
 @pytest.mark.slow
+@pytest.mark.drift  # the command's guard refuses any byte change of generated/
 def test_verify_writes_the_report_and_passes(tmp_path, capsys, cffi_cache):
     assert verify_main(report_args(tmp_path, GENERATED, cffi_cache)) == 0
     md = (tmp_path / "docs" / "verification.md").read_text()
@@ -96,6 +96,7 @@ def test_verify_writes_the_report_and_passes(tmp_path, capsys, cffi_cache):
 
 
 @pytest.mark.slow
+@pytest.mark.drift  # the command's guard refuses any byte change of generated/
 def test_verify_fails_when_the_c_disagrees(tmp_path, capsys, cffi_cache, monkeypatch):
     """A gain wrong in the C, as a generator bug would print it: the manifest agrees with the
     file, and rendering again would print the same bug, so the guard's re-rendering is

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import GENERATED, REPO
 from verify import build, campaign, campaign_runs
 
 CONFIG = REPO / "configs" / "paper.toml"
@@ -22,8 +22,8 @@ DURATION = 0.3
 @pytest.fixture(scope="module")
 def work(tmp_path_factory):
     cache = tmp_path_factory.mktemp("cffi")
-    build.build(REPO / "generated", cache)  # built once; every worker loads it
-    return campaign.tasks(RUNS, 7, DURATION, CONFIG, REPO / "generated", cache)
+    build.build(GENERATED, cache)  # built once; every worker loads it
+    return campaign.tasks(RUNS, 7, DURATION, CONFIG, GENERATED, cache)
 
 
 @pytest.fixture(scope="module")
@@ -99,10 +99,11 @@ def test_summary_and_report(pooled, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.drift  # the command's guard refuses any byte change of generated/
 def test_the_command_writes_the_report_and_reruns_one_case(tmp_path, capsys):
     args = ["--runs", "8", "--duration", "0.2", "--seed", "3", "--out", str(tmp_path / "md"),
             "--data", str(tmp_path), "--workers", "2", "--config", str(CONFIG),
-            "--generated", str(REPO / "generated")]  # fmt: skip
+            "--generated", str(GENERATED)]  # fmt: skip
     assert campaign.main(args) == 0
     assert (tmp_path / "md" / "campaign.md").is_file()
     assert (tmp_path / "md" / "figures" / "campaign_margins.png").stat().st_size > 1000

@@ -382,6 +382,43 @@ def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):
     assert kb - r.z[2] <= 2 * s * kb  # and the margin is no wider than s3 kb3 (plus an ulp)
 
 
+def test_the_margin_grows_with_the_square_of_the_earlier_gains(api, cfg):
+    """With z2 at 0.9 kb2 the rounding of z3 is amplified by G3 = (1 - z2^2/kb2^2)^-2, about
+    28: walked down ulp by ulp from z3 just above kb3, the first OK z3 lies below kb3 (1 - s3
+    G3), and not much further (a margin growing with G3 rather than its square would say OK
+    five times closer to kb3)."""
+    p = barrier_params(api, cfg, 2)
+    real = api.build.real
+    kb, s = p.kb[2], barrier_scales(api)[2]
+    x, yd = barrier_state(cfg, 2, kb)
+    x[1] += 0.9 * p.kb[1]  # z2 = 0.9 kb2 (z1 = 0; alpha1 does not depend on x2)
+    x[2] = float(controller(cfg, x, yd, cfg.initial.W1, cfg.initial.W2)["alpha2"]) + kb
+    for _ in range(3):  # z3 = x3 - alpha2 has slope 1 in x3: put the runtime's z3 on kb3
+        x[2] = float(real(x[2]) + (real(kb) - real(api.step(api.new(cfg, p), x, yd).z[2])))
+    for _ in range(8):
+        x[2] = float(np.nextafter(real(x[2]), real(INF)))
+    r = api.step(api.new(cfg, p), x, yd)
+    assert_error(api, r, "ERR_BARRIER")
+    assert r.z[2] >= kb
+    ratio = real(r.z[1]) / real(p.kb[1])
+    growth = (real(1) / (real(1) - ratio * ratio)) ** 2  # G3, as the build computes it
+    assert 25 < growth < 30
+    limit = float(real(kb) * (real(1) - real(s) * growth))
+    band = 0
+    for _ in range(5000):
+        x[2] = float(np.nextafter(real(x[2]), real(-INF)))
+        r = api.step(api.new(cfg, p), x, yd)
+        if r.status == api.code("OK"):
+            break
+        assert_error(api, r, "ERR_BARRIER")
+        band += r.z[2] < kb
+    else:
+        raise AssertionError("no OK within 5000 ulps below kb3")
+    assert band > 0
+    assert r.z[2] < limit
+    assert kb - r.z[2] <= 2 * s * growth * kb
+
+
 @pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])
 @pytest.mark.parametrize("index", [0, 1, 2], ids=["z1", "z2", "z3"])
 def test_quadratic_has_no_barrier(quad, cfg, index, sign):
@@ -556,10 +593,20 @@ def overflowing_z(api: Api, cfg):
     return unbounded(api.params(cfg), api), (x, yd)
 
 
+def nan_z3(api: Api, cfg):
+    """z1 = z2 = 0 with x2 = yd' so large that c1 x2 overflows: alpha2 = c1 yd' - c1 x2 + ...
+    is inf - inf, so z3 is NaN. NaN is no distance: a numerical fault, not past a barrier."""
+    x, yd = nominal(cfg)
+    x[0] = yd[0]
+    x[1] = yd[1] = float(np.finfo(api.build.real).max) / 100
+    return unbounded(api.params(cfg), api), (x, yd)
+
+
 @pytest.mark.parametrize(
     "case, expected",
-    [(huge_weights, "ERR_NUMERIC"), (overflowing_z, "ERR_BARRIER")],  # an infinite z1 is past kb1
-    ids=["weights", "z"],
+    # an infinite z1 is past kb1, a NaN z3 is not
+    [(huge_weights, "ERR_NUMERIC"), (overflowing_z, "ERR_BARRIER"), (nan_z3, "ERR_NUMERIC")],
+    ids=["weights", "z", "nan-z3"],
 )
 def test_numeric(api, cfg, case, expected):
     p, (x, yd) = case(api, cfg)
@@ -872,3 +919,23 @@ def test_law_zeroes_the_rates_on_every_error_even_err_param(api, cfg):
         dW1, dW2 = ffi.new(real, [NAN] * len(W1)), ffi.new(real, [NAN] * len(W2))
         assert law(c, inp, W1, W2, out, dW1, dW2) == api.code("ERR_PARAM"), what
         assert list(dW1) == [0.0] * len(W1) and list(dW2) == [0.0] * len(W2), what
+
+
+@pytest.mark.parametrize("fault", ["ERR_BARRIER", "ERR_NUMERIC"])
+def test_law_zeroes_the_rates_on_a_fault_found_after_the_kernel(api, cfg, fault):
+    """The kernel has written dW1, dW2 when z turns out past a barrier or a rate overflows:
+    law still returns them zero (NaN-filled arrays first, so an unwritten output shows)."""
+    ffi, law = api.ffi, getattr(api.lib, f"{api.build.prefix}law")
+    real = f"{api.build.prefix}real[]"
+    if fault == "ERR_BARRIER":
+        p = barrier_params(api, cfg, 0)
+        x, yd = barrier_state(cfg, 0, 1.5 * p.kb[0])
+    else:
+        p, (x, yd) = huge_weights(api, cfg)
+    c = api.new(cfg, p)
+    W1, W2 = ffi.new(real, list(c.W1)), ffi.new(real, list(c.W2))
+    dW1, dW2 = ffi.new(real, [NAN] * len(W1)), ffi.new(real, [NAN] * len(W2))
+    out = api.new_output()
+    assert law(c, api.new_input(x, yd), W1, W2, out, dW1, dW2) == api.code(fault)
+    assert out.u == 0.0
+    assert list(dW1) == [0.0] * len(W1) and list(dW2) == [0.0] * len(W2)

@@ -12,11 +12,10 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import MANIFEST, REPO, require_tool
+from conftest import GENERATED, MANIFEST, require_tool
 from verify import cross, firmware, native, qemu, static_analysis
 from verify.tolerances import F32_VS_DOUBLE, TARGET_DOUBLE_VS_HOST
 
-GENERATED = REPO / "generated"
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size", "qemu-system-arm")
 
 

@@ -1,6 +1,6 @@
-"""libFuzzer over init and step sequences of both builds (ASan + UBSan), from the committed
-corpus: a bounded run finds nothing, the corpus covers the runtime, and a planted defect is
-caught by the corpus alone."""
+"""libFuzzer with a contract oracle over init, reset, law and step of both builds (ASan +
+UBSan), from the committed corpus: a bounded run finds nothing, the corpus covers the
+runtime, and each of the nine planted defects of issue 14 (verify/mutants.py) is found."""
 
 from __future__ import annotations
 
@@ -9,15 +9,22 @@ import shutil
 
 import pytest
 
-from conftest import IN_CI, REPO, require_tool
-from verify import fuzz
+from conftest import GENERATED, IN_CI, REPO, require_tool
+from verify import fuzz, mutants
 from verify.cross import BUILDS, firmware_build
 
 pytestmark = [pytest.mark.slow, pytest.mark.clang]
 
-GENERATED = REPO / "generated"
-# about a minute in CI over both builds; a short smoke run locally
-SECONDS = float(os.environ.get("EHS_FUZZ_SECONDS", 30 if IN_CI else 5))
+# about 40 s in CI over both builds; a short smoke run locally
+SECONDS = float(os.environ.get("EHS_FUZZ_SECONDS", 20 if IN_CI else 5))
+# A planted defect must be found within this: from the committed corpus, replaying it finds
+# each in well under a second (the oracle trips on the first call that shows the defect).
+DEFECT_SECONDS = 30
+# issue 14's bar: each defect found within 60 s from an empty corpus (the measurement is
+# optional: EHS_FUZZ_TIME_TO_FIND=1; about 1 s each on the development machine)
+EMPTY_SECONDS = 60
+ROLES = {name: role for name, (role, _) in BUILDS.items()}
+DEFECTS = [m.name for m in mutants.catalogue(GENERATED) if m.kind == mutants.DEFECT]
 
 
 @pytest.fixture(scope="module")
@@ -31,12 +38,16 @@ def llvm_cov(tools):
         require_tool(name)
 
 
+def test_the_nine_planted_defects_are_catalogued():
+    assert len(DEFECTS) == 9, DEFECTS
+
+
 @pytest.mark.parametrize("build", list(BUILDS))
 def test_a_bounded_fuzzing_run_finds_nothing(tools, build, tmp_path):
     exe = fuzz.build(GENERATED, tmp_path / "fuzz", build)
     r = fuzz.run(exe, build, SECONDS, tmp_path)  # raises FuzzFailure on any finding
     assert r.corpus_in == len(list((fuzz.CORPUS / build).iterdir())) > 50
-    assert r.executions > 1000 * SECONDS
+    assert r.executions > 200 * SECONDS  # inputs of hundreds of calls each
     assert r.corpus_out >= r.corpus_in
 
 
@@ -44,10 +55,46 @@ def test_a_bounded_fuzzing_run_finds_nothing(tools, build, tmp_path):
 @pytest.mark.parametrize("build", list(BUILDS))
 def test_the_committed_corpus_covers_the_runtime(llvm_cov, build, tmp_path):
     cov = fuzz.coverage(GENERATED, build, fuzz.CORPUS / build, tmp_path)
-    # what stays uncovered: the NULL-pointer guards and reset of an uninitialised instance,
-    # which the target never exercises (tests/test_faults.py does)
+    # the corpus reaches every function, NULL guard and status of the runtime; what stays
+    # uncovered are branches no input can take (e.g. an overflowing kernel constant of a
+    # parameter set init already refuses by its rules)
     assert cov["functions"] == 100.0
-    assert cov["lines"] > 95.0 and cov["branches"] > 85.0, cov
+    assert cov["lines"] > 99.0 and cov["branches"] > 97.5, cov  # measured: 100 and 98.7-99.3
+
+
+def _defect(build: str, name: str) -> mutants.Mutant:
+    """The planted defect ``name`` of ``build``'s source, or a skip when GENERATED is a
+    (mutated) copy that no longer holds its anchor."""
+    return mutants.by_name(GENERATED, name, (ROLES[build],))
+
+
+def _mutated_target(build: str, name: str, tmp_path):
+    try:
+        folder = mutants.apply(GENERATED, _defect(build, name), tmp_path / "generated")
+    except mutants.AnchorError as e:  # only on a mutated $EHS_TEST_GENERATED
+        pytest.skip(f"{name}: {e}")
+    return fuzz.build(folder, tmp_path / "fuzz", build)
+
+
+@pytest.mark.parametrize("name", DEFECTS)
+@pytest.mark.parametrize("build", list(BUILDS))
+def test_the_fuzzer_finds_each_planted_defect(tools, build, name, tmp_path):
+    exe = _mutated_target(build, name, tmp_path)
+    found = fuzz.time_to_find(exe, DEFECT_SECONDS, tmp_path, fuzz.CORPUS / build)
+    assert found is not None, f"{build}: {name} not found within {DEFECT_SECONDS} s"
+
+
+@pytest.mark.skipif(
+    not os.environ.get("EHS_FUZZ_TIME_TO_FIND"),
+    reason="the time-to-find from an empty corpus is measured with EHS_FUZZ_TIME_TO_FIND=1",
+)
+@pytest.mark.parametrize("name", DEFECTS)
+@pytest.mark.parametrize("build", list(BUILDS))
+def test_time_to_find_each_planted_defect_from_an_empty_corpus(tools, build, name, tmp_path):
+    exe = _mutated_target(build, name, tmp_path)
+    times = [fuzz.time_to_find(exe, EMPTY_SECONDS, tmp_path, None, seed) for seed in (1, 2, 3)]
+    print(f"{build} {name}: found after {times} s (seeds 1, 2, 3)")
+    assert None not in times and max(times) < EMPTY_SECONDS, times
 
 
 def test_the_corpus_catches_a_planted_defect(tools, tmp_path):
@@ -60,19 +107,20 @@ def test_the_corpus_catches_a_planted_defect(tools, tmp_path):
     exe = fuzz.build(gen, tmp_path / "fuzz", "double")
     proc = fuzz.replay(exe, fuzz.CORPUS / "double")
     assert proc.returncode != 0
-    assert "deadly signal" in proc.stderr or "ERROR" in proc.stderr
+    assert "fuzz_ctrl: contract broken" in proc.stderr
     intact = fuzz.build(GENERATED, tmp_path / "intact", "double")
     assert fuzz.replay(intact, fuzz.CORPUS / "double").returncode == 0
 
 
 @pytest.mark.parametrize("name", ["dc_motor", "flexible_joint"])
 def test_a_chain_configs_target_builds_and_a_short_run_finds_nothing(tools, name, tmp_path):
-    """The target takes its sizes from ehs_binding.h: it builds for n = 2 and n = 4 with one
-    and two networks, and starts from the chain's own corpus (none committed: empty)."""
+    """The target takes its sizes, networks and parameter rules from ehs_binding.h: it builds
+    for n = 2 and n = 4 with one and two networks and no domain check, and starts from the
+    chain's own corpus (none committed: empty)."""
     from codegen import scenario
 
     cfg = scenario.load(REPO / "configs" / f"{name}.toml")
-    exe = fuzz.build(REPO / "generated" / name, tmp_path / "fuzz", "double")
+    exe = fuzz.build(GENERATED / name, tmp_path / "fuzz", "double")
     corpus = fuzz.corpus_of(cfg, "double")
     assert corpus.parent.parent == fuzz.CORPUS  # never the EHS's corpus
     r = fuzz.run(exe, "double", 2, tmp_path, corpus)  # raises FuzzFailure on any finding

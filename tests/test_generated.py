@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen import emit
+from codegen import emit, output
 from codegen.__main__ import main as codegen_main
 from conftest import GENERATED, MANIFEST, REPO, build_params, require_tool
 
@@ -25,9 +25,11 @@ def run(cmd: list[str]) -> subprocess.CompletedProcess:
     return proc
 
 
+@pytest.mark.drift  # fails on any byte change of generated/
 def test_generated_matches_the_generator_byte_for_byte(cfg):
     files = emit.render(cfg)
-    assert sorted(files) == sorted(p.name for p in GENERATED.iterdir() if p.is_file())
+    present = [p.name for p in GENERATED.iterdir() if p.is_file() and p.name != output.LOCK]
+    assert sorted(files) == sorted(present)  # the lock generate leaves is no output
     for name, text in files.items():
         assert (GENERATED / name).read_bytes() == text.encode(), f"{name} is stale"
 
@@ -36,6 +38,7 @@ def test_rendering_twice_is_identical(cfg):
     assert emit.render(cfg) == emit.render(cfg)
 
 
+@pytest.mark.drift  # fails on any byte change of generated/
 def test_check_command_fails_on_drift(tmp_path, capsys):
     copy = tmp_path / "generated"
     shutil.copytree(GENERATED, copy)

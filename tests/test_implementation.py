@@ -12,7 +12,7 @@ import pytest
 from codegen import config
 from codegen.config import IDEAL
 from codegen.plant import param_values
-from conftest import REPO
+from conftest import GENERATED, REPO
 from verify import constraints, sampling, simulate
 
 
@@ -116,7 +116,7 @@ def test_the_map_refuses_the_configured_ts_when_its_delay_breaks_it(cfg, clib, c
     them): with one sample of delay 0.1 ms breaks, so a config asking 0.1 ms is refused."""
     slow = constraints.with_plant_step(constraints.with_controller(cfg, Ts=1e-4))
     with cf.ThreadPoolExecutor(1) as ex:
-        m = sampling.run_map(slow, REPO / "generated", cffi_cache, ex, ("nominal",),
+        m = sampling.run_map(slow, GENERATED, cffi_cache, ex, ("nominal",),
                              grid=(5e-5, 1e-4), delays=(0.0, 1.0))  # fmt: skip
     assert m.largest_ts(0.0) == 1e-4 and m.evaluated(0.0) == [5e-5, 1e-4]
     assert 5e-5 <= m.largest_ts(1.0) < 1e-4

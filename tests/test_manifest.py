@@ -515,6 +515,7 @@ def without_verification_digest(text: str) -> dict:
     return d
 
 
+@pytest.mark.drift  # fails on any byte change of generated/
 @pytest.mark.parametrize("change", list(VERIFICATION_ONLY))
 def test_verification_only_values_leave_the_c_as_it_is(cfg, rendered, tmp_path, change):
     path = tmp_path / PAPER.name  # the same name: the banner of the C carries it
@@ -541,10 +542,12 @@ def copy(tmp_path) -> Path:
     return folder
 
 
+@pytest.mark.drift  # fails on any byte change of generated/
 def test_a_copy_of_generated_passes_the_guard(copy, cfg):
     assert manifest.require(copy, cfg, PAPER) == manifest.load(copy)
 
 
+@pytest.mark.drift  # fails on any byte change of generated/
 @pytest.mark.parametrize("role", MANIFEST.roles)
 def test_a_hand_edited_file_is_refused(copy, cfg, role):
     source = copy / MANIFEST.build(role).source

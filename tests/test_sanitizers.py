@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from conftest import IN_CI, MANIFEST, REPO, require_tool
+from conftest import GENERATED, IN_CI, MANIFEST, REPO, require_tool
 from verify.build import SANITIZE_ENV
 
 pytestmark = [pytest.mark.slow, pytest.mark.sanitizers]
@@ -90,7 +90,7 @@ PLANTED = {
 def test_the_sanitizers_catch_a_planted_defect(sanitizer, tmp_path):
     where, old, new, report = PLANTED[sanitizer]
     gen = tmp_path / "generated"
-    shutil.copytree(REPO / "generated", gen)
+    shutil.copytree(GENERATED, gen)
     src = gen / PRODUCT.source
     text = src.read_text()
     assert where in text

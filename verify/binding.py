@@ -12,10 +12,12 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from codegen import emit, manifest
+from codegen import cprint, emit, manifest
 from codegen.manifest import Manifest
 
 NAME = "ehs_binding.h"
+# the rules of params_t members (codegen.parameters): finite and > 0, finite and >= 0, finite
+RULES = ("positive", "nonnegative", "finite")
 
 
 def text(m: Manifest) -> str:
@@ -32,6 +34,19 @@ def text(m: Manifest) -> str:
     nets = range(1, m.networks + 1)
     for b in m.builds:
         lines.append(f"#define ROLE_{b.role.upper()}(name) {b.prefix}##name")
+    lines.append(
+        "/* the same with the upper-case prefix: return codes and macros (ROLE_LOG_UPPER(OK)) */"
+    )
+    for b in m.builds:
+        lines.append(f"#define ROLE_{b.role.upper()}_UPPER(name) {b.prefix.upper()}##name")
+    lines.append(
+        "/* s_i of a constrained build's barrier check (its header's Checks), as initialiser */"
+    )
+    for b in m.builds:
+        if b.barrier_scale:
+            real = cprint.FLOAT if b.real == "float" else cprint.DOUBLE
+            values = ", ".join(real.literal(v) for v in b.barrier_scale)
+            lines.append(f"#define ROLE_{b.role.upper()}_BARRIER_SCALE {{{values}}}")
     lines += [
         "",
         f"#define EHS_N {m.sizes['n']}",
@@ -43,11 +58,23 @@ def text(m: Manifest) -> str:
         "/* X(1), X(2), ...: the same comma-separated, for argument lists (law's W and dW) */",
         "#define EHS_LIST_NETWORKS(X) " + ", ".join(f"X({j})" for j in nets),
         "",
+        "/* params_t's members and the rule init checks for each (manifest runtime_params):",
+        " * X(member, entries, rule), rule one of the EHS_RULE_* below; kb_i <= kc_i besides */",
+        *(f"#define EHS_RULE_{r.upper()} {k}" for k, r in enumerate(RULES)),
+        "#define EHS_PARAM_RULES(X) " + " ".join(map(_rule, m.runtime_params)),
+        "",
         "/* simulator log row: offset of each column, and the row's width */",
     ]
     lines += [f"#define EHS_LOG_{col.upper()} {m.log[col][0]}" for col in m.log if col != "width"]
     lines += [f"#define EHS_LOG_WIDTH {m.log_width}", "", "#endif", ""]
     return "\n".join(lines)
+
+
+def _rule(param: dict) -> str:
+    """One params_t member as an X(member, entries, RULE) of EHS_PARAM_RULES."""
+    if param["rule"] not in RULES:
+        raise ValueError(f"params_t.{param['member']}: unknown rule {param['rule']!r}")
+    return f"X({param['member']}, {param['size']}, {param['rule'].upper()})"
 
 
 def write(m: Manifest, cache: str | Path) -> Path:

@@ -1,10 +1,14 @@
 """``python -m verify.fuzz`` (``make fuzz``): libFuzzer over the generated C runtime.
 
-The target (``verify/csrc/fuzz/fuzz_ctrl.c``) drives ``init`` and sequences of ``step`` of the
-double or the float build, under AddressSanitizer and UndefinedBehaviorSanitizer, and traps on
-any broken property (a non-finite u, weights touched on an error, a status outside the
-documented set, ...). The target is written against ``ehs_binding.h`` (sizes, networks), so it
-builds for any config: ``--config configs/dc_motor.toml`` fuzzes generated/dc_motor/. Runs
+The target (``verify/csrc/fuzz/fuzz_ctrl.c``) decodes each input into a sequence of calls
+(init with the defaults or perturbed, invalid parameters, reset, law at the instance's or at
+given weights, step, NULL arguments) over two instances of the double or the float build,
+under AddressSanitizer and UndefinedBehaviorSanitizer, and checks after every call the
+documented contract against an oracle: a shadow of each instance (ready, parameters, weights)
+and the runtime's rules re-implemented around the build's own kernel, which the target
+#includes with the build's source; any difference traps (its header comment lists the rules).
+The target is written against ``ehs_binding.h`` (sizes, networks, the parameters' rules), so
+it builds for any config: ``--config configs/dc_motor.toml`` fuzzes generated/dc_motor/. Runs
 start from the committed corpus (``verify/data/fuzz/<build>/`` for the EHS's configs,
 ``verify/data/fuzz/<chain name>/<build>/`` for a chain config's: an input's bytes mean other
 fields for other sizes), copied, so a run never changes the repository; ``--update-corpus``
@@ -22,6 +26,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,8 +52,19 @@ class FuzzFailure(RuntimeError):
     """The fuzzer found an input that breaks a property; the message has its report."""
 
 
+def domain_fault(generated: Path, build_name: str) -> str | None:
+    """The build's domain fault (``ERR_PRESSURE`` for the EHS), or None: the return code -4
+    the header declares, if any (codegen.runtime_text: a chain's domain fault is always -4)."""
+    entry = firmware_build(generated, build_name)[0]
+    text = (generated / entry.header).read_text()
+    found = re.search(rf"\b{re.escape(entry.prefix.upper())}(ERR_\w+) = -4,", text)
+    return found.group(1) if found else None
+
+
 def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -> Path:
-    """Compile the fuzz target for one build: sanitized, or instrumented for coverage."""
+    """Compile the fuzz target for one build: sanitized, or instrumented for coverage. The
+    target #includes the build's source (its oracle calls the static kernel), compiled with
+    -ffp-contract=off so that the oracle's arithmetic matches the runtime's bit for bit."""
     entry, defines = firmware_build(generated, build_name)
     clang = tool("clang", "clang and libclang-rt-14-dev")
     flags = (
@@ -56,11 +72,14 @@ def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -
         if coverage
         else ["-O1", "-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all"]
     )
+    fault = domain_fault(generated, build_name)
+    defines = (*defines, f'-DFUZZ_RUNTIME_SOURCE="{entry.source}"',
+               *([f"-DFUZZ_DOMAIN_FAULT={fault}"] if fault else []))  # fmt: skip
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [
-        clang, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", *flags, *defines,
-        "-I", str(generated), "-I", str(binding.include_dir(generated, out.parent)),
-        "-I", str(FIRMWARE_SRC), str(FUZZ_SRC), str(generated / entry.source),
+        clang, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", *flags,
+        *defines, "-I", str(generated), "-I", str(binding.include_dir(generated, out.parent)),
+        "-I", str(FIRMWARE_SRC), str(FUZZ_SRC),
         str(generated / manifest.load(generated).plant["source"]), "-lm", "-o", str(out),
     ]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -125,6 +144,29 @@ def run(
     )
 
 
+def time_to_find(
+    exe: Path, seconds: float, work: Path, corpus: Path | None, seed: int = 1
+) -> float | None:
+    """Wall time [s] until the fuzzer reports a finding, from a copy of ``corpus`` (None: an
+    empty corpus; the time includes replaying the copy), or None if it found nothing within
+    ``seconds``. ``seed`` is libFuzzer's, so a measurement can be repeated."""
+    live = work / "corpus-ttf"
+    if live.exists():
+        shutil.rmtree(live)
+    shutil.copytree(corpus, live) if corpus is not None else live.mkdir(parents=True)
+    inherited = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024
+    cmd = [
+        str(exe), f"-max_total_time={max(1, round(seconds))}", f"-seed={seed}",
+        f"-artifact_prefix={work}/", "-timeout=10",
+        f"-rss_limit_mb={inherited + RSS_HEADROOM_MB}", f"-malloc_limit_mb={RSS_HEADROOM_MB}",
+        str(live),
+    ]  # fmt: skip
+    start = time.monotonic()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    elapsed = time.monotonic() - start
+    return elapsed if proc.returncode != 0 else None
+
+
 def replay(exe: Path, corpus: Path) -> subprocess.CompletedProcess:
     """Run every input of a corpus once (no mutation); a crash's input goes to a temporary
     folder, not the working directory."""
@@ -161,11 +203,14 @@ def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict
 
 def update_corpus(exe: Path, build_name: str, found: Path, target: Path | None = None) -> int:
     """Merge ``found`` into the committed corpus ``target`` (default the EHS's of the build),
-    keeping only inputs that add coverage."""
+    keeping only inputs that add coverage: new edges, not new hit counts of an edge
+    (``-use_counters=0``), which keeps the committed corpus to about a hundred inputs (with
+    hit counts, a five-minute run's merge keeps about a thousand) for the same coverage of
+    the runtime."""
     target = CORPUS / build_name if target is None else target
     target.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as merged:
-        subprocess.run([str(exe), "-merge=1", merged, str(target), str(found)],
+        subprocess.run([str(exe), "-merge=1", "-use_counters=0", merged, str(target), str(found)],
                        capture_output=True, check=True)  # fmt: skip
         for old in target.iterdir():
             old.unlink()
