@@ -46,6 +46,7 @@ import os
 import platform
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -302,6 +303,10 @@ FUZZ_SECONDS = 30.0  # of fuzzing per mutant (libFuzzer's -max_total_time), afte
 QUICK_FUZZ_SECONDS = 5.0
 TEST_TIMEOUT = 1800.0  # s per suite run: past it the run is an error, not a kill
 LOG_TAIL = 3000  # characters of a run's output kept in mutants.json
+# pytest killed by a signal: the compiled C crashed it (a kill), or something outside the run
+# stopped it (retried once, then an error of the run)
+CRASHED = {signal.SIGSEGV, signal.SIGABRT, signal.SIGFPE, signal.SIGBUS, signal.SIGILL}
+STOPPED = {signal.SIGTERM, signal.SIGKILL, signal.SIGINT, signal.SIGHUP}
 # --quick's mutants: per class, these by name where present, else the class's first
 QUICK = {
     DEFECT: ("barrier-as-ok", "sign-of-u-flipped"),
@@ -390,15 +395,24 @@ def run_tests(
     summaries = []
     for k, files in enumerate(stages):
         cmd = pytest_command(files, work / "pytest")
-        left = timeout - (time.perf_counter() - t0)
-        try:
-            proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True,
-                                  timeout=max(left, 1.0))  # fmt: skip
-        except subprocess.TimeoutExpired:
-            return Verdict(None, time.perf_counter() - t0, "", f"pytest ran past {timeout:g} s")
-        finally:
-            shutil.rmtree(work / "pytest", ignore_errors=True)
+        for attempt in (1, 2):  # once more if something outside the run stopped it
+            left = timeout - (time.perf_counter() - t0)
+            try:
+                proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True,
+                                      timeout=max(left, 1.0))  # fmt: skip
+            except subprocess.TimeoutExpired:
+                error = f"pytest ran past {timeout:g} s"
+                return Verdict(None, time.perf_counter() - t0, "", error, stage=k)
+            finally:
+                shutil.rmtree(work / "pytest", ignore_errors=True)
+            if -proc.returncode not in STOPPED or attempt == 2:
+                break
         log = proc.stdout + proc.stderr
+        if -proc.returncode in CRASHED:  # the C crashed the process: the mutant's doing
+            name = signal.Signals(-proc.returncode).name
+            tail = log[-LOG_TAIL:]
+            return Verdict(True, time.perf_counter() - t0, f"(pytest died of {name})", log=tail,
+                           stage=k)  # fmt: skip
         (work / f"tests-{k}.log").write_text(log)
         summary = log.strip().splitlines()[-1] if log.strip() else ""
         tail = log[-LOG_TAIL:]
