@@ -197,6 +197,7 @@ def test_the_noise_and_its_source(cfg):
     assert soak.noise_std(own) == ((1e-5, 0.0, 2.0), "the config's noise_std")
 
 
+@pytest.mark.drift  # the command's guard refuses any byte change of generated/
 def test_the_command_writes_the_figures(tmp_path, cffi_cache, monkeypatch, capsys):
     monkeypatch.setattr(build, "default_cache", lambda: cffi_cache)
     out, data = tmp_path / "md", tmp_path / "data"
