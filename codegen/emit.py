@@ -276,7 +276,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
             build.barrier, f"barrier Lyapunov functions per step: {build.barrier}"
         ),
         constrained=int(build.entry().constrained),
-        barrier_margin_doc=_barrier_margin_doc(build, scales, points),
+        barrier_margin_doc=_barrier_margin_doc(cfg, build, scales, points),
         nk=len(entries),
         **runtime_text.header_snippets(d, build.prefix, build.real),
         kernel_enum=_kernel_enum(build, entries),
@@ -287,7 +287,9 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
         **common,
         header=f"{build.stem}.h",
         kernel=_law_kernel(cfg, build, form),
-        barrier_scale=_barrier_scale_array(build, scales),
+        barrier_margin=_barrier_margin_array(
+            build, None if scales is None else barrier_margins(cfg, build.real, scales)
+        ),
         zero=lit(0.0),
         one=lit(1.0),
         fabs=build.real.call("fabs"),
@@ -322,33 +324,56 @@ def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[tuple[float,
     return _SCALES[key]
 
 
-def _barrier_scale_array(build: Build, scales: tuple[float, ...] | None) -> str:
-    """The s_i, at block scope in law's barrier check (MISRA C:2012 8.9)."""
-    if scales is None:
+def barrier_margins(cfg: Config, real: RealType, scales: tuple[float, ...]) -> tuple[float, ...]:
+    """m_i = s_i kb_i with kb_i the build's default, rounded up to two digits: the absolute
+    margin of the barrier check |z_i| < kb_i - m_i G_i. Absolute, because the rounding error
+    of z_i comes from alpha_{i-1}, not from kb_i: a kb_i lowered at run time keeps it."""
+    kb = _runtime_default(cfg, "kb", real)
+    return tuple(rounding.round_up(s * k) for s, k in zip(scales, kb, strict=True))
+
+
+def _runtime_default(cfg: Config, member: str, real: RealType) -> tuple[float, ...]:
+    p = next(p for p in runtime(designs.of(cfg)) if p.member == member)
+    values = tuple(float(v) for v in p.value(cfg))
+    if real.name == "float" and member in BOUNDS_ROUNDED_DOWN:
+        values = tuple(_toward_zero_float(v) for v in values)
+    return values
+
+
+def _barrier_margin_array(build: Build, margins: tuple[float, ...] | None) -> str:
+    """The m_i, at block scope in law's barrier check (MISRA C:2012 8.9)."""
+    if margins is None:
         return ""
-    values = ", ".join(build.real.literal(s) for s in scales)
+    values = ", ".join(build.real.literal(m) for m in margins)
     return (
-        "        /* s_i (the header's Checks; codegen/rounding.py) */\n"
-        f"        static const {build.prefix}real {build.prefix}barrier_scale[{len(scales)}] =\n"
+        "        /* m_i (the header's Checks; codegen/rounding.py) */\n"
+        f"        static const {build.prefix}real {build.prefix}barrier_margin[{len(margins)}] =\n"
         f"            {{{values}}};\n"
     )
 
 
-def _barrier_margin_doc(build: Build, scales: tuple[float, ...] | None, points: int) -> str:
+def _barrier_margin_doc(
+    cfg: Config, build: Build, scales: tuple[float, ...] | None, points: int
+) -> str:
     if scales is None:
         return ""
+    margins = barrier_margins(cfg, build.real, scales)
     text = (
         f"The barrier check allows for this build's rounding ({build.real.name}): it refuses"
-        " |z_i| >= kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1),"
-        f" s = ({', '.join(f'{v:.2g}' for v in scales)}). s_i is twice the largest first-order"
+        " |z_i| >= kb_i - m_i G_i, G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), with"
+        f" the absolute margins m = ({', '.join(f'{v:.2g}' for v in margins)}) = s_i kb_i of"
+        f" the config's kb, s = ({', '.join(f'{v:.2g}' for v in scales)}), rounded up. m_i is"
+        " absolute because the rounding of z_i = x_i - alpha_{i-1} comes from alpha_{i-1}, not"
+        " from kb_i: it stays when kb_i is lowered at run time. s_i is twice the largest"
+        " first-order"
         " rounding bound of z_i over kb_i G_i (every operation rounded at most twice, libm"
         " within glibc's ulp bounds, terms in u^2 neglected), plus four unit roundoffs for the"
         f" check itself, found on {points} seeded points of the set it was sampled from: y_d on"
         " the config's reference, |z_j| <= kb_j, x inside kc, the weights W0 + N(0, 10) per"
         " entry, the config's parameters (codegen/rounding.py). It is a sampled supremum, not a"
-        " proof; weights far outside that spread or other run-time parameters may need a wider"
+        " proof; weights far outside that spread or other run-time gains may need a wider"
         " margin. Where the bound holds, OK means the exact |z_i| < kb_i; the price is a barrier"
-        " set narrower by s_i G_i kb_i. `make verify` measures both near the barriers."
+        " set narrower by m_i G_i. `make verify` measures both near the barriers."
         + (
             " The defaults of kb and kc are the config's values rounded toward zero, so the"
             " bounds this build checks never lie beyond the config's."
@@ -509,7 +534,10 @@ def render(
             build = dataclasses.replace(build, barrier=comparison)
         files.update(render_controller(cfg, build, form))
         scales = _barrier_scales(cfg, build, form)[0] if build.entry().constrained else ()
-        entries.append(dataclasses.replace(build.entry(), barrier_scale=scales))
+        margins = barrier_margins(cfg, build.real, scales) if scales else ()
+        entries.append(
+            dataclasses.replace(build.entry(), barrier_scale=scales, barrier_margin=margins)
+        )
     files.update(render_plant(cfg))
     files.update(render_lyapunov(cfg))
     m = manifest.create(

@@ -86,9 +86,11 @@ class BuildEntry:
     barrier: str  # "log", "tan", "quadratic" or "normalised", or one per step joined by ","
     header: str
     source: str
-    # s_i of the conservative barrier check, |z_i| < kb_i (1 - s_i G_i) (codegen/rounding.py);
+    # s_i of the conservative barrier check (codegen/rounding.py), relative to the config's kb,
+    # and the absolute margins m_i = s_i kb_i (rounded up) of its |z_i| < kb_i - m_i G_i;
     # empty for a build without barriers
     barrier_scale: tuple[float, ...] = ()
+    barrier_margin: tuple[float, ...] = ()
 
     @property
     def macro(self) -> str:
@@ -173,7 +175,13 @@ class Manifest:
     def from_text(cls, text: str) -> Manifest:
         d = json.loads(text)
         d["builds"] = tuple(
-            BuildEntry(**{**b, "barrier_scale": tuple(b.get("barrier_scale", ()))})
+            BuildEntry(
+                **{
+                    **b,
+                    "barrier_scale": tuple(b.get("barrier_scale", ())),
+                    "barrier_margin": tuple(b.get("barrier_margin", ())),
+                }
+            )
             for b in d["builds"]
         )
         d["runtime_params"] = tuple(d["runtime_params"])

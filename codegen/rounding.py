@@ -4,7 +4,10 @@ The barrier check compares the computed z_i with kb_i. Computed in float (unit r
 u = 2^-24), z_i = x_i - alpha_{i-1} carries the rounding of every operation of alpha_{i-1},
 amplified by cancellation and by the 1/(kb^2 - z^2) terms near the barriers; the adversarial
 pass of issue 14 found float reporting OK where double had |z_3| > kb_3. So each constrained
-build checks |z_i| < kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1):
+build checks |z_i| < kb_i - m_i G_i, G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), with
+the absolute margin m_i = s_i kb_i of the config's kb_i (codegen.emit.barrier_margins; absolute
+because the rounding of z_i comes from alpha_{i-1}, not from kb_i, so a kb_i lowered at run
+time keeps it):
 
 * **Error model.** The kernel is CasADi's instruction list, printed in that order (codegen
   .cprint). Each operation's result is rounded at most twice (a division the printer turns into
@@ -28,7 +31,7 @@ build checks |z_i| < kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-
   points the sample missed, and `make verify` measures the claim on fresh points. Weights far
   outside that spread (|W| ~ 1e4 for the paper's config) or other run-time parameters are not
   covered: there the scale may be too small.
-* **Scale.** s_i = SAFETY max E_i / (kb_i G_i) + 4u (the check computes kb_i (1 - s_i G_i) in
+* **Scale.** s_i = SAFETY max E_i / (kb_i G_i) + 4u (the check computes kb_i - m_i G_i in
   three roundings, and kb_i itself is the build's rounding of the config's value), rounded up
   to two significant digits. Then wherever E_i <= SAFETY max(E_i / (kb_i G_i)) kb_i G_i, a build
   that says OK has the exact |z_i| < kb_i.
@@ -285,7 +288,7 @@ def relative_bound(cfg, f: ca.Function, inputs: list[np.ndarray], real: str) -> 
     return E / _runtime_value(cfg, "kb")
 
 
-def _round_up(v: float, digits: int = 2) -> float:
+def round_up(v: float, digits: int = 2) -> float:
     if v <= 0:
         return 0.0
     e = math.floor(math.log10(v)) - (digits - 1)
@@ -301,7 +304,7 @@ def amplification(z: np.ndarray, kb: np.ndarray) -> np.ndarray:
 
 
 def barrier_scales(cfg, f: ca.Function, law, real: str) -> tuple[tuple[float, ...], int]:
-    """s_i, per step, of the check |z_i| < kb_i (1 - s_i G_i): SAFETY sup_S (E_i / kb_i) / G_i
+    """s_i, per step, of the check |z_i| < kb_i - s_i kb_i G_i: SAFETY sup_S (E_i / kb_i) / G_i
     + 4u (the check's own three roundings), rounded up to two digits; and the number of points
     of S they come from. ValueError if S yields fewer than MIN_POINTS."""
     pts = sample(cfg, law)
@@ -317,4 +320,4 @@ def barrier_scales(cfg, f: ca.Function, law, real: str) -> tuple[tuple[float, ..
     z = np.asarray(ca.Function("z", law.inputs, [law.z]).map(count)(*pts)).T
     worst = np.max(rel / amplification(z, _runtime_value(cfg, "kb")), axis=0)
     u = UNIT_ROUNDOFF[real]
-    return tuple(_round_up(SAFETY * float(w) + 4 * u) for w in worst), count
+    return tuple(round_up(SAFETY * float(w) + 4 * u) for w in worst), count

@@ -573,18 +573,18 @@ int ehs_ctrl_law(
      * 1/0, and that is the state leaving the barrier set. An infinite z_i is past its barrier
      * too; only NaN is not. */
     /* Conservative by the build's rounding (see the header, Checks): |z_i| must stay below
-     * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
+     * kb_i - m_i G_i, G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. m_i is absolute
+     * (the rounding error of z_i does not shrink with a smaller run-time kb_i). After a NaN
      * z_j, every later z counts as past its barrier. */
     {
-        /* s_i (the header's Checks; codegen/rounding.py) */
-        static const ehs_ctrl_real ehs_ctrl_barrier_scale[3] =
-            {6.7e-16, 5.7e-15, 1.4e-15};
+        /* m_i (the header's Checks; codegen/rounding.py) */
+        static const ehs_ctrl_real ehs_ctrl_barrier_margin[3] =
+            {1.2e-17, 4e-15, 2.8e-12};
         ehs_ctrl_real amplification = 1.0;
         for (i = 0; i < 3; ++i) {
             ehs_ctrl_real ratio = z[i] / c->p.kb[i];
             ehs_ctrl_real gain = 1.0 / (1.0 - (ratio * ratio));
-            ehs_ctrl_real margin = ehs_ctrl_barrier_scale[i] * amplification;
-            ehs_ctrl_real limit = c->p.kb[i] * (1.0 - margin);
+            ehs_ctrl_real limit = c->p.kb[i] - (ehs_ctrl_barrier_margin[i] * amplification);
             if (!isnan(z[i]) && !(fabs(z[i]) < limit)) {
                 status = EHS_CTRL_ERR_BARRIER;
                 break;

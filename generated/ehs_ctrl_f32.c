@@ -574,18 +574,18 @@ int ehs_ctrl_f32_law(
      * 1/0, and that is the state leaving the barrier set. An infinite z_i is past its barrier
      * too; only NaN is not. */
     /* Conservative by the build's rounding (see the header, Checks): |z_i| must stay below
-     * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
+     * kb_i - m_i G_i, G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. m_i is absolute
+     * (the rounding error of z_i does not shrink with a smaller run-time kb_i). After a NaN
      * z_j, every later z counts as past its barrier. */
     {
-        /* s_i (the header's Checks; codegen/rounding.py) */
-        static const ehs_ctrl_f32_real ehs_ctrl_f32_barrier_scale[3] =
-            {3.6e-07f, 3.1e-06f, 7.1e-07f};
+        /* m_i (the header's Checks; codegen/rounding.py) */
+        static const ehs_ctrl_f32_real ehs_ctrl_f32_barrier_margin[3] =
+            {6.3e-09f, 2.2e-06f, 1.4e-03f};
         ehs_ctrl_f32_real amplification = 1.0e+00f;
         for (i = 0; i < 3; ++i) {
             ehs_ctrl_f32_real ratio = z[i] / c->p.kb[i];
             ehs_ctrl_f32_real gain = 1.0e+00f / (1.0e+00f - (ratio * ratio));
-            ehs_ctrl_f32_real margin = ehs_ctrl_f32_barrier_scale[i] * amplification;
-            ehs_ctrl_f32_real limit = c->p.kb[i] * (1.0e+00f - margin);
+            ehs_ctrl_f32_real limit = c->p.kb[i] - (ehs_ctrl_f32_barrier_margin[i] * amplification);
             if (!isnan(z[i]) && !(fabsf(z[i]) < limit)) {
                 status = EHS_CTRL_F32_ERR_BARRIER;
                 break;

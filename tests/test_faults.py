@@ -352,20 +352,20 @@ def test_exactly_at_barrier_is_barrier(api, cfg, index):
     assert weights(c) == weights_of(cfg)
 
 
-def barrier_scales(api: Api) -> tuple[float, ...]:
-    """s_i of the build's conservative barrier check (its manifest entry)."""
-    return MANIFEST.build(api.build.name).barrier_scale
+def barrier_margins(api: Api) -> tuple[float, ...]:
+    """m_i of the build's conservative barrier check (its manifest entry)."""
+    return MANIFEST.build(api.build.name).barrier_margin
 
 
 def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):
-    """Below kb3, by less than the margin s3 kb3 (z1 = z2 = 0 here, so G3 = 1), is
-    ERR_BARRIER; the first z3 below kb3 (1 - s3) is OK. The margin is a few ulps in double and
+    """Below kb3, by less than the margin m3 (z1 = z2 = 0 here, so G3 = 1), is ERR_BARRIER;
+    the first z3 below kb3 - m3 is OK. The margin is a few ulps in double and
     about a dozen in float: walked ulp by ulp from z3 = kb3."""
     p = barrier_params(api, cfg, 2)
     x, yd = exactly_at_kb(api, cfg, p, 2)
     real = api.build.real
-    kb, s = p.kb[2], barrier_scales(api)[2]
-    limit = float(real(kb) * (real(1) - real(s)))  # as the build computes it (G3 = 1)
+    kb, m = p.kb[2], barrier_margins(api)[2]
+    limit = float(real(kb) - real(m))  # as the build computes it (G3 = 1)
     seen_band = False
     for _ in range(1000):
         x[2] = float(np.nextafter(real(x[2]), real(-INF)))
@@ -379,17 +379,17 @@ def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):
         raise AssertionError("no OK within 1000 ulps below kb3")
     assert seen_band, "one ulp below kb3 was OK: the check keeps no margin"
     assert r.z[2] < limit
-    assert kb - r.z[2] <= 2 * s * kb  # and the margin is no wider than s3 kb3 (plus an ulp)
+    assert kb - r.z[2] <= 2 * m  # and the margin is no wider than m3 (plus an ulp)
 
 
 def test_the_margin_grows_with_the_square_of_the_earlier_gains(api, cfg):
     """With z2 at 0.9 kb2 the rounding of z3 is amplified by G3 = (1 - z2^2/kb2^2)^-2, about
-    28: walked down ulp by ulp from z3 just above kb3, the first OK z3 lies below kb3 (1 - s3
-    G3), and not much further (a margin growing with G3 rather than its square would say OK
+    28: walked down ulp by ulp from z3 just above kb3, the first OK z3 lies below kb3 - m3 G3,
+    and not much further (a margin growing with G3 rather than its square would say OK
     five times closer to kb3)."""
     p = barrier_params(api, cfg, 2)
     real = api.build.real
-    kb, s = p.kb[2], barrier_scales(api)[2]
+    kb, m = p.kb[2], barrier_margins(api)[2]
     x, yd = barrier_state(cfg, 2, kb)
     x[1] += 0.9 * p.kb[1]  # z2 = 0.9 kb2 (z1 = 0; alpha1 does not depend on x2)
     x[2] = float(controller(cfg, x, yd, cfg.initial.W1, cfg.initial.W2)["alpha2"]) + kb
@@ -403,7 +403,7 @@ def test_the_margin_grows_with_the_square_of_the_earlier_gains(api, cfg):
     ratio = real(r.z[1]) / real(p.kb[1])
     growth = (real(1) / (real(1) - ratio * ratio)) ** 2  # G3, as the build computes it
     assert 25 < growth < 30
-    limit = float(real(kb) * (real(1) - real(s) * growth))
+    limit = float(real(kb) - real(m) * growth)
     band = 0
     for _ in range(5000):
         x[2] = float(np.nextafter(real(x[2]), real(-INF)))
@@ -416,7 +416,7 @@ def test_the_margin_grows_with_the_square_of_the_earlier_gains(api, cfg):
         raise AssertionError("no OK within 5000 ulps below kb3")
     assert band > 0
     assert r.z[2] < limit
-    assert kb - r.z[2] <= 2 * s * growth * kb
+    assert kb - r.z[2] <= 2 * m * growth
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0], ids=["+", "-"])

@@ -155,13 +155,17 @@ def test_the_header_documents_the_scales_the_source_uses(role):
     b = manifest.load(GENERATED).build(role)
     source = (GENERATED / b.source).read_text()
     header = " ".join(line.lstrip(" *") for line in (GENERATED / b.header).read_text().splitlines())
-    s = np.asarray(b.barrier_scale)
-    m = re.search(rf"{b.prefix}barrier_scale\[{len(s)}\] =\s*\{{([^}}]*)\}};", source)
-    assert m, "the source defines no barrier_scale array"
-    assert np.allclose([float(v.strip().rstrip("f")) for v in m.group(1).split(",")], s, rtol=1e-6)
-    m = re.search(r"s = \(([^)]*)\)", header)
-    assert m, "the header states no s"
-    assert np.allclose([float(v) for v in m.group(1).split(",")], s, rtol=1e-6)
+    s, margins = np.asarray(b.barrier_scale), np.asarray(b.barrier_margin)
+    m = re.search(rf"{b.prefix}barrier_margin\[{len(s)}\] =\s*\{{([^}}]*)\}};", source)
+    assert m, "the source defines no barrier_margin array"
+    got = [float(v.strip().rstrip("f")) for v in m.group(1).split(",")]
+    assert np.allclose(got, margins, rtol=1e-6)
+    kb = np.asarray(cfg_kb := scenario.load(PAPER).controller.kb)
+    assert np.all(margins >= s * kb * (1 - 1e-6)) and np.all(margins <= 1.1 * s * kb), cfg_kb
+    for name, values in (("s", s), ("m", margins)):
+        m = re.search(rf"\b{name} = \(([^)]*)\)", header)
+        assert m, f"the header states no {name}"
+        assert np.allclose([float(v) for v in m.group(1).split(",")], values, rtol=0.06)
     u = rounding.UNIT_ROUNDOFF[b.real]
     assert np.all(s >= 4 * u) and np.all(s < 1e-3 if b.real == "float" else s < 1e-12)
 
@@ -183,7 +187,7 @@ def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
     shutil.copytree(GENERATED, plain)
     for b in m.builds:
         src = plain / b.source
-        text = re.sub(r"(barrier_scale\[\d+\] =\s*\{)[^}]*(\};)",
+        text = re.sub(r"(barrier_margin\[\d+\] =\s*\{)[^}]*(\};)",
                       lambda g: g.group(1) + ", ".join(["0"] * len(s)) + g.group(2),
                       src.read_text())  # fmt: skip
         src.write_text(text)
@@ -195,12 +199,12 @@ def test_near_the_barriers_only_the_margin_keeps_float_from_saying_ok(tmp_path):
     shutil.copytree(GENERATED, thin)
     for b in m.builds:
         src = thin / b.source
-        text = re.sub(r"(barrier_scale\[\d+\] =\s*\{)[^}]*(\};)",
-                      lambda g, b=b: g.group(1) + ", ".join(repr(v / 30) for v in b.barrier_scale)
+        text = re.sub(r"(barrier_margin\[\d+\] =\s*\{)[^}]*(\};)",
+                      lambda g, b=b: g.group(1) + ", ".join(repr(v / 30) for v in b.barrier_margin)
                       + g.group(2), src.read_text())  # fmt: skip
         src.write_text(text)
     thin_m = dataclasses.replace(m, builds=tuple(
-        dataclasses.replace(b, barrier_scale=tuple(v / 30 for v in b.barrier_scale))
+        dataclasses.replace(b, barrier_margin=tuple(v / 30 for v in b.barrier_margin))
         for b in m.builds))  # fmt: skip
     ffi, lib = build.build(thin, tmp_path / "cffi-thin")
     r = float_margin.measure(ffi, lib, cfg, thin_m, 50_000)
@@ -224,3 +228,17 @@ def test_float_defaults_of_the_checked_bounds_never_lie_beyond_the_configs(clib,
             )
             rounded_up += float(np.float32(v)) > v
     assert rounded_up > 0  # the paper's values include some whose nearest float lies above
+
+
+def test_a_kb_lowered_at_run_time_keeps_the_absolute_margin(compiled):
+    """The review's counterexample: kb3 set to 10 at run time (the config's is 1933). The
+    rounding of z3 = x3 - alpha2 does not shrink with kb3, so a margin relative to the run-time
+    kb3 (kb3 s3 = 3e-5 here) lets float say OK beyond it; the absolute m3 = s3 * 1933 does not.
+    Measured near the lowered barrier with the committed C."""
+    base = scenario.load(PAPER)
+    kb = (*base.controller.kb[:2], 10.0)
+    cfg = dataclasses.replace(base, controller=dataclasses.replace(base.controller, kb=kb))
+    r = float_margin.measure(compiled.ffi, compiled.lib, cfg, compiled.manifest, 20_000)
+    assert r.near[2] > 1000 and r.exact_outside > 300
+    assert r.unsafe == {"log": 0, "f32": 0}
+    assert r.beyond_margin == 0 and r.largest_share < 0.5

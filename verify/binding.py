@@ -40,13 +40,13 @@ def text(m: Manifest) -> str:
     for b in m.builds:
         lines.append(f"#define ROLE_{b.role.upper()}_UPPER(name) {b.prefix.upper()}##name")
     lines.append(
-        "/* s_i of a constrained build's barrier check (its header's Checks), as initialiser */"
+        "/* m_i of a constrained build's barrier check (its header's Checks), as initialiser */"
     )
     for b in m.builds:
-        if b.barrier_scale:
+        if b.barrier_margin:
             real = cprint.FLOAT if b.real == "float" else cprint.DOUBLE
-            values = ", ".join(real.literal(v) for v in b.barrier_scale)
-            lines.append(f"#define ROLE_{b.role.upper()}_BARRIER_SCALE {{{values}}}")
+            values = ", ".join(real.literal(v) for v in b.barrier_margin)
+            lines.append(f"#define ROLE_{b.role.upper()}_BARRIER_MARGIN {{{values}}}")
     lines += [
         "",
         f"#define EHS_N {m.sizes['n']}",

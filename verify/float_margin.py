@@ -1,6 +1,6 @@
 """The conservative barrier check measured near the barriers (codegen/rounding.py derives it).
 
-Seeded points with one |z_j| / kb_j within 3 s_j of 1 (s_j the float build's scale; the others
+Seeded points with one |z_j| within 3 m_j of kb_j (m_j the float build's margin; the others
 anywhere inside), x inside the state bounds, every input rounded to float so that both builds
 see the same numbers. The double build's z stands for the exact z of those inputs: its own
 first-order rounding bound is below 1e-9 of the float build's margin. Counted, for the float
@@ -9,7 +9,7 @@ build and for the double build:
 * unsafe: the build says OK (or SATURATED) where some exact |z_i| >= kb_i. The claim is that
   this never happens; it must be 0.
 * beyond the margin: points where the float build's z_i is further from the exact one than
-  the margin s_i G_i kb_i it allows for (the premise of the claim).
+  the margin m_i G_i it allows for (m_i = s_i kb_i, absolute) (the premise of the claim).
 * refused inside: the build says ERR_BARRIER where every exact |z_i| < kb_i: the price of the
   margin (and of the points in the band whose exact z is inside).
 """
@@ -36,8 +36,8 @@ class Measured:
     beyond_margin: int  # float points whose rounding of z exceeds the margin allowed for
     refused_inside: dict[str, int]  # per build role: ERR_BARRIER with every exact |z_i| < kb_i
     exact_outside: int  # points whose exact z has some |z_i| >= kb_i
-    largest_share: float  # max over points and i of |z_f - z| / (s_i G_i kb_i)
-    near: tuple[int, ...]  # points with |z_j| / kb_j within BAND s_j of 1, per step j
+    largest_share: float  # max over points and i of |z_f - z| / (m_i G_i)
+    near: tuple[int, ...]  # points with |z_j| within BAND m_j of kb_j, per step j
 
 
 def measure(ffi, lib, cfg, m: Manifest, count: int = 100_000) -> Measured:
@@ -45,13 +45,13 @@ def measure(ffi, lib, cfg, m: Manifest, count: int = 100_000) -> Measured:
     ``count`` candidate points."""
     law = derive(cfg, None)
     rng = np.random.default_rng(SEED)
-    s = np.asarray(m.build("f32").barrier_scale)
-    w = BAND * s
+    kb = np.asarray(rounding._runtime_value(cfg, "kb"))
+    margin = np.asarray(m.build("f32").barrier_margin)
+    w = BAND * margin / kb  # s_j at the config's own kb; wider where kb is set lower
     band = np.stack([1 - w, 1 + w], axis=1)
     inputs = rounding.draw(cfg, law, count, rng, band=band, every=1)
     x, yd = (np.asarray(a, dtype=np.float32).astype(float).T for a in inputs[:2])
     weights = [np.asarray(w, dtype=np.float32).astype(float).T for w in inputs[2:-1]]
-    kb = np.asarray(rounding._runtime_value(cfg, "kb"))
     kc = np.asarray(rounding._runtime_value(cfg, "kc"))
     inside_kc = np.all(np.abs(x) < kc, axis=1)
     x, yd, weights = x[inside_kc], yd[inside_kc], [w[inside_kc] for w in weights]
@@ -71,7 +71,7 @@ def measure(ffi, lib, cfg, m: Manifest, count: int = 100_000) -> Measured:
         refused[role] = int(np.sum(computed & ~outside & (status == barrier)))
     z_f = res["f32"][0]
     with np.errstate(all="ignore"):
-        allowed = s * rounding.amplification(z_exact, kb) * kb
+        allowed = margin * rounding.amplification(z_exact, kb)
         share = np.abs(z_f - z_exact) / allowed
     ok = computed & ~outside & np.all(np.isfinite(share), axis=1)
     return Measured(
@@ -91,17 +91,23 @@ def rows(section: str, r: Measured) -> list[tuple]:
     """Report rows (verify.report.Row arguments) for a measurement."""
     near = ", ".join(f"z{j + 1}: {c}" for j, c in enumerate(r.near))
     where = (
-        f"{r.points} points with one abs(z_j)/kb_j within {BAND} s_j of 1 ({near}), x inside kc,"
+        f"{r.points} points with one abs(z_j) within {BAND} m_j of kb_j ({near}), x inside kc,"
         f" inputs rounded to float, the config's parameters; {r.exact_outside} have some exact"
         " abs(z_i) >= kb_i (the double build's z, whose own bound is ~1e-9 of float's margin)"
     )
+    idle = [f"z{j + 1}" for j, c in enumerate(r.near) if c == 0]
+    if idle:
+        where += (
+            f"; {', '.join(idle)} never came that near inside kc (x leaves kc first): this"
+            " measures nothing about their barriers"
+        )
     return [
         (section, "float build says OK where the exact |z_i| >= kb_i", r.unsafe["f32"], 0,
          r.unsafe["f32"] == 0, where),
-        (section, "float rounding of z beyond the margin s_i G_i kb_i", r.beyond_margin, 0,
+        (section, "float rounding of z beyond the margin m_i G_i", r.beyond_margin, 0,
          r.beyond_margin == 0,
-         f"largest abs(z_f - z) / (s_i G_i kb_i) = {r.largest_share:.3g} (the premise: <= 1)"),
+         f"largest abs(z_f - z) / (m_i G_i) = {r.largest_share:.3g} (the premise: <= 1)"),
         (section, "float build refuses points whose exact z is inside", r.refused_inside["f32"],
          None, None, f"of the {r.points - r.exact_outside} inside: the margin's price, ERR_BARRIER"
-         " within s_i G_i kb_i of a barrier"),
+         " within m_i G_i of a barrier"),
     ]  # fmt: skip

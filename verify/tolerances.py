@@ -42,7 +42,8 @@ PLANT_RTOL, PLANT_ATOL = 1e-12, 1e-9
 REFERENCE_RTOL, REFERENCE_ATOL = 1e-13, 1e-15
 
 # The barrier check of each constrained build is conservative by the build's rounding: it
-# refuses |z_i| >= kb_i (1 - s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2. s_i is derived
+# refuses |z_i| >= kb_i - m_i G_i, G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2, m_i = s_i kb_i of
+# the config's kb_i (absolute: a kb_i lowered at run time keeps it). s_i is derived
 # at generate time (codegen/rounding.py): a first-order rounding bound E_i of z_i (each
 # operation of CasADi's instruction list rounded at most twice, u = 2^-24 in float, 2^-53 in
 # double; libm within glibc's ulp bounds; the kernel constants within 8 u; O(u^2)
@@ -53,7 +54,7 @@ REFERENCE_RTOL, REFERENCE_ATOL = 1e-13, 1e-15
 # largest is within 1.5x of its 99th percentile). A sampled supremum, not a proof. It is no
 # tolerance of a comparison: `make verify` (verify/float_margin.py)
 # counts, near the barriers, OK where the exact |z_i| >= kb_i (must be 0) and float rounding of
-# z beyond s_i G_i kb_i (the premise; must be 0), and reports the points the margin refuses.
+# z beyond m_i G_i (the premise; must be 0), and reports the points the margin refuses.
 
 # Sampled points stay this far inside each barrier: |z_i| <= BARRIER_FILL * kb_i.
 BARRIER_FILL = 0.95

@@ -57,18 +57,20 @@
  * |x_i| < kc_i and the barriers |z_i| < kb_i (the barriers imply the bounds only when
  * kc_i >= kb_i + sup|alpha_{i-1}|, see the config's [constraints], so both are checked).
  * init refuses kb_i > kc_i: a barrier set wider than the bounds it protects.
- * The barrier check allows for this build's rounding (float): it refuses |z_i| >= kb_i (1 -
- * s_i G_i), G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), s = (4.8e-07, 8.1e-07). s_i is
- * twice the largest first-order rounding bound of z_i over kb_i G_i (every operation rounded
- * at most twice, libm within glibc's ulp bounds, terms in u^2 neglected), plus four unit
- * roundoffs for the check itself, found on 10000 seeded points of the set it was sampled from:
- * y_d on the config's reference, |z_j| <= kb_j, x inside kc, the weights W0 + N(0, 10) per
- * entry, the config's parameters (codegen/rounding.py). It is a sampled supremum, not a proof;
- * weights far outside that spread or other run-time parameters may need a wider margin. Where
- * the bound holds, OK means the exact |z_i| < kb_i; the price is a barrier set narrower by s_i
- * G_i kb_i. `make verify` measures both near the barriers. The defaults of kb and kc are the
- * config's values rounded toward zero, so the bounds this build checks never lie beyond the
- * config's.
+ * The barrier check allows for this build's rounding (float): it refuses |z_i| >= kb_i - m_i
+ * G_i, G_i = prod_{j<i} (1 - z_j^2 / kb_j^2)^-2 (G_1 = 1), with the absolute margins m =
+ * (4.8e-08, 3.3e-06) = s_i kb_i of the config's kb, s = (4.8e-07, 8.1e-07), rounded up. m_i is
+ * absolute because the rounding of z_i = x_i - alpha_{i-1} comes from alpha_{i-1}, not from
+ * kb_i: it stays when kb_i is lowered at run time. s_i is twice the largest first-order
+ * rounding bound of z_i over kb_i G_i (every operation rounded at most twice, libm within
+ * glibc's ulp bounds, terms in u^2 neglected), plus four unit roundoffs for the check itself,
+ * found on 10000 seeded points of the set it was sampled from: y_d on the config's reference,
+ * |z_j| <= kb_j, x inside kc, the weights W0 + N(0, 10) per entry, the config's parameters
+ * (codegen/rounding.py). It is a sampled supremum, not a proof; weights far outside that
+ * spread or other run-time gains may need a wider margin. Where the bound holds, OK means the
+ * exact |z_i| < kb_i; the price is a barrier set narrower by m_i G_i. `make verify` measures
+ * both near the barriers. The defaults of kb and kc are the config's values rounded toward
+ * zero, so the bounds this build checks never lie beyond the config's.
  *
  * @par Defaults
  * dcm_ctrl_f32_params_default fills the parameters with the values of dc_motor.toml, compiled

@@ -363,15 +363,15 @@ int dcm_ctrl_quad_law(
      * 1/0, and that is the state leaving the barrier set. An infinite z_i is past its barrier
      * too; only NaN is not. */
     /* Conservative by the build's rounding (see the header, Checks): |z_i| must stay below
-     * kb_i (1 - s_i G_i), G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. After a NaN
+     * kb_i - m_i G_i, G_i the product over j < i of (1 - z_j^2 / kb_j^2)^-2. m_i is absolute
+     * (the rounding error of z_i does not shrink with a smaller run-time kb_i). After a NaN
      * z_j, every later z counts as past its barrier. */
     {
         dcm_ctrl_quad_real amplification = 1.0;
         for (i = 0; i < 2; ++i) {
             dcm_ctrl_quad_real ratio = z[i] / c->p.kb[i];
             dcm_ctrl_quad_real gain = 1.0 / (1.0 - (ratio * ratio));
-            dcm_ctrl_quad_real margin = dcm_ctrl_quad_barrier_scale[i] * amplification;
-            dcm_ctrl_quad_real limit = c->p.kb[i] * (1.0 - margin);
+            dcm_ctrl_quad_real limit = c->p.kb[i] - (dcm_ctrl_quad_barrier_margin[i] * amplification);
             if (!isnan(z[i]) && !(fabs(z[i]) < limit)) {
                 status = DCM_CTRL_QUAD_ERR_BARRIER;
                 break;

@@ -4,8 +4,8 @@
  *
  * The build's generated source is #included (-DFUZZ_RUNTIME_SOURCE='"<its source>.c"'), not
  * linked, so that the oracle can call the build's own static kernel <prefix>kernel_law.
- * Sizes, networks, the params_t rules and the barrier check's scales s come from
- * ehs_binding.h (EHS_N, EHS_NYD, EHS_FOR_NETWORKS, EHS_PARAM_RULES, ROLE_*_BARRIER_SCALE):
+ * Sizes, networks, the params_t rules and the barrier check's margins m come from
+ * ehs_binding.h (EHS_N, EHS_NYD, EHS_FOR_NETWORKS, EHS_PARAM_RULES, ROLE_*_BARRIER_MARGIN):
  * one source for any chain. -DFUZZ_DOMAIN_FAULT=ERR_<F> names the build's domain fault (the
  * EHS: ERR_PRESSURE, code -4); without it the build has none and must never return -4.
  *
@@ -71,7 +71,7 @@
  *     ERR_STATE      some |x_i| >= ORACLE_BOUND(c, i) = kc_i (CONSTRAINED builds);
  *     then the kernel <prefix>kernel_law(x, yd, W, c->k) gives u_raw, z, dW:
  *     ERR_BARRIER    some non-NaN z_i with !(|z_i| < ORACLE_BARRIER(c, i)) (CONSTRAINED):
- *                    the threshold the header documents, kb_i (1 - s_i G_i), G_i =
+ *                    the threshold the header documents, kb_i - m_i G_i, G_i =
  *                    prod_{j<i} (1 - z_j^2 / kb_j^2)^-2, NaN after a NaN z_j (barrier_limit);
  *     ERR_NUMERIC    some z_i, u_raw or dW entry not finite;
  *     SATURATED      u_max > 0 and |u_raw| > u_max: u = +u_max if u_raw > 0, else -u_max;
@@ -116,24 +116,24 @@
 #if defined(EHS_FW_F32)
 #define CTRL_UP(name) ROLE_F32_UPPER(name)
 #define NEXT_REAL nextafterf
-#if defined(ROLE_F32_BARRIER_SCALE)
-#define CTRL_BARRIER_SCALE ROLE_F32_BARRIER_SCALE
+#if defined(ROLE_F32_BARRIER_MARGIN)
+#define CTRL_BARRIER_MARGIN ROLE_F32_BARRIER_MARGIN
 #endif
 #else
 #define CTRL_UP(name) ROLE_LOG_UPPER(name)
 #define NEXT_REAL nextafter
-#if defined(ROLE_LOG_BARRIER_SCALE)
-#define CTRL_BARRIER_SCALE ROLE_LOG_BARRIER_SCALE
+#if defined(ROLE_LOG_BARRIER_MARGIN)
+#define CTRL_BARRIER_MARGIN ROLE_LOG_BARRIER_MARGIN
 #endif
 #endif
-#if !defined(CTRL_BARRIER_SCALE)
-#define CTRL_BARRIER_SCALE {0} /* a build without barrier checks (not CONSTRAINED) */
+#if !defined(CTRL_BARRIER_MARGIN)
+#define CTRL_BARRIER_MARGIN {0} /* a build without barrier checks (not CONSTRAINED) */
 #endif
 
 /* The thresholds the oracle applies: |z_i| >= ORACLE_BARRIER is a barrier fault (and so is
  * a NaN threshold), |x_i| >= ORACLE_BOUND a state fault. c is the instance; z, the kernel's
  * z, is in scope wherever ORACLE_BARRIER is used. The runtime's barrier check is conservative
- * by the build's rounding (the header's Checks): kb_i (1 - s_i G_i), see barrier_limit. */
+ * by the build's rounding (the header's Checks): kb_i - m_i G_i, see barrier_limit. */
 #define ORACLE_BARRIER(c, i) barrier_limit((c), z, (i))
 #define ORACLE_BOUND(c, i) ((c)->p.kc[i])
 
@@ -311,13 +311,13 @@ static void kernel(const inst_t *c, const input_t *in, wset *W, ctrl_real *u, ct
                      EHS_LIST_NETWORKS(ARG_DW));
 }
 
-/* The documented barrier threshold of z_i (the header's Checks): kb_i (1 - s_i G_i), G_i =
- * prod_{j<i} (1 - z_j^2 / kb_j^2)^-2, s the build's (the manifest's, via ehs_binding.h); in
+/* The documented barrier threshold of z_i (the header's Checks): kb_i - m_i G_i, G_i =
+ * prod_{j<i} (1 - z_j^2 / kb_j^2)^-2, m the build's (the manifest's, via ehs_binding.h); in
  * the build's real type, in the runtime's order of operations (so bit for bit the same
  * limit). NaN after a NaN z_j: every later z then counts as past its barrier. */
 static ctrl_real barrier_limit(const inst_t *c, const ctrl_real *z, int i)
 {
-    static const ctrl_real scale[EHS_N] = CTRL_BARRIER_SCALE;
+    static const ctrl_real margin[EHS_N] = CTRL_BARRIER_MARGIN;
     ctrl_real growth = 1, ratio, gain;
     int j;
     for (j = 0; j < i; ++j) {
@@ -325,7 +325,7 @@ static ctrl_real barrier_limit(const inst_t *c, const ctrl_real *z, int i)
         gain = (ctrl_real)1 / ((ctrl_real)1 - (ratio * ratio));
         growth = growth * (gain * gain);
     }
-    return c->p.kb[i] * ((ctrl_real)1 - (scale[i] * growth));
+    return c->p.kb[i] - (margin[i] * growth);
 }
 
 /* ---- the fuzzer's state ---- */
