@@ -12,8 +12,8 @@
 
 A failure anywhere in 2-4 puts back every file it moved out, removes every file it moved in,
 deletes both folders, and raises ValueError naming the folder and the cause: the folder holds
-exactly what it held before. The lock file stays, empty (git ignores it; so does
-``codegen check``).
+exactly what it held before. An interrupt (Ctrl-C) in 2-4 is undone the same way and goes on.
+The lock file stays, empty (git ignores it; so does ``codegen check``).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import fcntl
 import json
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -32,9 +33,19 @@ LOCK = ".generate.lock"
 
 @contextlib.contextmanager
 def locked(out_dir: Path):
-    """Hold the folder's write lock (blocking until another writer releases it)."""
+    """Hold the folder's write lock, blocking until another writer releases it (and saying
+    so on stderr, so that a wait does not look like a hang)."""
     with open(out_dir / LOCK, "a") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print(
+                f"waiting for another generate into {out_dir} to finish (it holds"
+                f" {out_dir / LOCK})",
+                file=sys.stderr,
+                flush=True,
+            )
+            fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
         finally:
@@ -90,6 +101,9 @@ def write(files: dict[str, str], out_dir: Path) -> tuple[list[Path], list[Path]]
         except OSError as e:
             _undo(out_dir, backup, placed, backed)
             raise ValueError(f"output folder {str(out_dir)!r}: write failed ({e})") from e
+        except BaseException:  # Ctrl-C or a kill signal turned exception, mid-way: undo too
+            _undo(out_dir, backup, placed, backed)
+            raise
         finally:
             for folder in (staging, backup):
                 if folder is not None:

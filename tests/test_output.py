@@ -118,30 +118,68 @@ def test_a_folder_or_link_where_a_file_goes_is_refused_and_nothing_changes(tmp_p
         assert (out / name / "mine.txt").read_text() == "keep me"
 
 
-def test_two_generates_into_one_folder_serialise(tmp_path):
-    """A process holding the folder's lock makes a generate wait for it: the generate's files
-    appear only after the lock is released."""
+def test_a_write_waits_for_the_lock_and_says_so(tmp_path):
+    """A process holding the folder's lock keeps a write out until it lets go: after 2 s the
+    writer has written nothing and said it is waiting; once released, it writes. Without the
+    lock the writer (no rendering, just the write) is done in well under 2 s."""
     out = tmp_path / "generated"
     out.mkdir()
     holder = subprocess.Popen(
         [sys.executable, "-c",
-         "import sys, time; from pathlib import Path; from codegen import output\n"
+         "import sys; from pathlib import Path; from codegen import output\n"
          "with output.locked(Path(sys.argv[1])):\n"
-         "    print('held', flush=True); time.sleep(3)\n"
-         "print(time.time(), flush=True)", str(out)],
-        cwd=ROOT, stdout=subprocess.PIPE, text=True,
+         "    print('held', flush=True); sys.stdin.readline()", str(out)],
+        cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
     assert holder.stdout.readline().strip() == "held"
-    gen = subprocess.run(
-        [sys.executable, "-m", "codegen", "generate", "--config", str(PAPER), "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True,
+    writer = subprocess.Popen(
+        [sys.executable, "-c",
+         "import sys; from pathlib import Path; from codegen import output\n"
+         "output.write({'a.c': 'new'}, Path(sys.argv[1])); print('done', flush=True)", str(out)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    released = float(holder.stdout.readline())
-    holder.wait()
-    assert gen.returncode == 0, gen.stderr
-    written = min((out / n).stat().st_mtime for n in _snapshot(out) if n != output.LOCK)
-    assert written >= released - 0.05
-    # and two at once, from two configs, leave one config's whole folder
+    try:
+        with pytest.raises(subprocess.TimeoutExpired):
+            writer.wait(timeout=2)
+        assert not (out / "a.c").exists()
+    finally:
+        holder.communicate("go\n", timeout=30)
+    stdout, stderr = writer.communicate(timeout=30)
+    assert writer.returncode == 0 and stdout.strip() == "done", stderr
+    assert (out / "a.c").read_text() == "new"
+    assert f"waiting for another generate into {out}" in stderr
+
+
+def test_an_interrupt_while_renaming_puts_every_file_back(tmp_path, monkeypatch):
+    """Ctrl-C (KeyboardInterrupt) at the 5th rename: the folder holds its old files, no
+    staging or backup folder is left, and the interrupt goes on."""
+    out = tmp_path / "generated"
+    out.mkdir()
+    old = {"a.c": "old a", "b.c": "old b", output.MANIFEST: '{"files": ["a.c", "b.c"]}'}
+    for name, text in old.items():
+        (out / name).write_text(text)
+    real_replace, calls = os.replace, []
+
+    def interrupted(src, dst):
+        calls.append(dst)
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        real_replace(src, dst)
+
+    monkeypatch.setattr(output.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        output.write({"a.c": "new a", "c.c": "new c", output.MANIFEST: '{"files": []}'}, out)
+    monkeypatch.setattr(output.os, "replace", real_replace)
+    assert len(calls) > 5  # the undo renamed too
+    assert {p.name: p.read_text() for p in out.iterdir() if p.name != output.LOCK} == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["generated"]
+
+
+@pytest.mark.slow  # three rounds of two whole generates: ~100 s
+def test_two_generates_at_once_leave_one_configs_folder(tmp_path):
+    """Two generates from two configs racing into one folder: one config's whole folder."""
+    out = tmp_path / "generated"
+    out.mkdir()
     other = tmp_path / "other.toml"
     other.write_text(PAPER.read_text().replace("Ts = 5.0e-5", "Ts = 2.5e-5"))
     for _ in range(3):
