@@ -75,7 +75,10 @@ def main(argv: list[str] | None = None) -> int:
                 prefix = manifest.load(args.out).build("log").prefix.rstrip("_")
             except manifest.StaleError:
                 pass
-        files = emit.render(cfg, prefix=prefix)
+        try:
+            files = emit.render(cfg, prefix=prefix)
+        except ValueError as e:  # a rule of the generator (init, the float type, the margin)
+            raise ValueError(_in_file(str(e), args.config)) from e
         try:
             before = manifest.load(args.out)
         except manifest.StaleError:
@@ -113,6 +116,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:  # ConfigError included: the message names field, value and rule
         print(f"error: {e}", file=sys.stderr)
         return 2
+
+
+def _in_file(message: str, path: Path) -> str:
+    """The message led by the config's path (once), as every config error is."""
+    if message.startswith(f"{path}:"):
+        return message
+    stem = f"{path.stem}: "
+    return f"{path}: {message[len(stem):] if message.startswith(stem) else message}"
 
 
 def _inspect(cfg: config.Config, args) -> int:

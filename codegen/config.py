@@ -228,6 +228,12 @@ class _Reader:
 
     def __init__(self) -> None:
         self.errors: list[str] = []
+        self.suggested: set[str] = set()  # fields an unknown key was taken for (did you mean)
+
+    def missing(self, full: str) -> None:
+        """A required field is absent; said once: not again if a misspelt key named it."""
+        if full not in self.suggested:
+            self.errors.append(f"{full}: missing required field")
 
     def table(self, data: dict, path: str, allowed: set[str]) -> dict:
         if not isinstance(data, dict):
@@ -237,6 +243,8 @@ class _Reader:
         for key in unknown[:MAX_UNKNOWN]:
             near = difflib.get_close_matches(str(key), sorted(allowed), n=1)
             hint = f"; did you mean {near[0]}?" if near else ""
+            if near:
+                self.suggested.add(f"{path}.{near[0]}" if path else near[0])
             self.errors.append(
                 f"{path + '.' if path else ''}{key_shown(key)}: unknown field"
                 f" (allowed: {', '.join(sorted(allowed))}){hint}"
@@ -250,7 +258,7 @@ class _Reader:
     def number(self, data: dict, path: str, key: str) -> float:
         full = f"{path}.{key}" if path else key
         if key not in data:
-            self.errors.append(f"{full}: missing required field")
+            self.missing(full)
             return math.nan
         v = data[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -269,7 +277,7 @@ class _Reader:
         full = f"{path}.{key}"
         v = data.get(key)
         if key not in data:
-            self.errors.append(f"{full}: missing required field")
+            self.missing(full)
             return 1
         if isinstance(v, bool) or not isinstance(v, int):
             self.errors.append(f"{full} = {shown(v)}: must be an integer")
@@ -280,7 +288,7 @@ class _Reader:
         full = f"{path}.{key}"
         v = data.get(key)
         if key not in data:
-            self.errors.append(f"{full}: missing required field")
+            self.missing(full)
             return choices[0]
         if v not in choices:
             self.errors.append(f"{full} = {shown(v)}: must be one of {', '.join(choices)}")
@@ -290,7 +298,7 @@ class _Reader:
     def vector(self, data: dict, path: str, key: str, length: int | None) -> tuple[float, ...]:
         full = f"{path}.{key}"
         if key not in data:
-            self.errors.append(f"{full}: missing required field")
+            self.missing(full)
             return tuple([math.nan] * (length or 1))
         v = data[key]
         if not isinstance(v, list) or any(

@@ -237,16 +237,35 @@ def check_init_accepts_defaults(cfg: Config, real: RealType) -> None:
     firmware that refuses to start.
     """
     dt = np.float32 if real.name == "float" else np.float64
+    d = designs.of(cfg)
     bad = [
-        f"{k.name} = {k.formula} = {float(v)!r}"
-        for k, v in zip(kernel(designs.of(cfg).chain), kernel_values(cfg, dt), strict=True)
+        f"{k.name} = {k.formula} = {float(v)!r}{_fields_of(cfg, d, k.formula)}"
+        for k, v in zip(kernel(d.chain), kernel_values(cfg, dt), strict=True)
         if not (np.isfinite(v) and v > 0)
     ]
     if bad:
         raise ValueError(
-            f"{cfg.name}: the {real.name} build's init would reject these defaults, since"
-            f" {', '.join(bad)} (must be finite and > 0 in {real.name})"
+            f"the {real.name} build's init would reject these defaults, since"
+            f" {'; '.join(bad)} (must be finite and > 0 in {real.name})"
         )
+
+
+def _fields_of(cfg: Config, d, formula: str) -> str:
+    """' (from controller.c[1] = 1e+200, ...)': the config fields a kernel formula reads."""
+    params = {p.member: p for p in runtime(d)}
+    shown = []
+    for member, index in re.findall(r"\b([A-Za-z_]\w*)(?:\[(\d+)\])?", formula):
+        p = params.get(member)
+        if p is None:
+            continue
+        v = p.value(cfg)
+        if index:
+            v = v[int(index)]
+        field = f"{p.field}[{index}]" if index else p.field
+        text = f"{field} = {float(v):.6g}"
+        if text not in shown:
+            shown.append(text)
+    return f" (from {', '.join(shown)})" if shown else ""
 
 
 def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[str, str]:

@@ -256,22 +256,35 @@ def sample(cfg, law, count: int = SAMPLES, seed: int = SEED) -> list[np.ndarray]
     """Up to ``count`` points of the checked set as the law Function's inputs, each (size,
     points): see the module's docstring. Drawn in batches of ``count`` candidates, at most
     MAX_BATCHES of them. ``law`` is the derivation (codegen.backstepping.Law)."""
+    return _sample(cfg, law, count, seed)[0]
+
+
+def _sample(cfg, law, count: int, seed: int) -> tuple[list[np.ndarray], dict[str, int]]:
+    """:func:`sample`, and why candidates were dropped: {"candidates", "outside kc",
+    "non-finite"} (a candidate may be both)."""
     rng = np.random.default_rng(seed)
     kc = _runtime_value(cfg, "kc")
     kept, have = [], 0
+    why = {"candidates": 0, "outside kc": 0, "non-finite": 0}
     f = law.function().map(count)
     for _ in range(MAX_BATCHES):
         inputs = draw(cfg, law, count, rng)
         with np.errstate(all="ignore"):
             outs = f(*inputs)
-        keep = np.all(np.abs(inputs[0]) < kc[:, None], axis=0)
+        inside = np.all(np.abs(inputs[0]) < kc[:, None], axis=0)
+        finite = np.ones(count, dtype=bool)
         for o in outs:
-            keep &= np.all(np.isfinite(np.asarray(o)), axis=0)
+            finite &= np.all(np.isfinite(np.asarray(o)), axis=0)
+        keep = inside & finite
+        why["candidates"] += count
+        why["outside kc"] += int(np.sum(~inside))
+        why["non-finite"] += int(np.sum(~finite))
         kept.append([a[:, keep] for a in inputs])
         have += int(keep.sum())
         if have >= count:
             break
-    return [np.concatenate(parts, axis=1)[:, :count] for parts in zip(*kept, strict=True)]
+    pts = [np.concatenate(parts, axis=1)[:, :count] for parts in zip(*kept, strict=True)]
+    return pts, why
 
 
 def relative_bound(cfg, f: ca.Function, inputs: list[np.ndarray], real: str) -> np.ndarray:
@@ -307,14 +320,16 @@ def barrier_scales(cfg, f: ca.Function, law, real: str) -> tuple[tuple[float, ..
     """s_i, per step, of the check |z_i| < kb_i - s_i kb_i G_i: SAFETY sup_S (E_i / kb_i) / G_i
     + 4u (the check's own three roundings), rounded up to two digits; and the number of points
     of S they come from. ValueError if S yields fewer than MIN_POINTS."""
-    pts = sample(cfg, law)
+    pts, why = _sample(cfg, law, SAMPLES, SEED)
     count = pts[0].shape[1]
     if count < MIN_POINTS:
         raise ValueError(
-            f"{cfg.name}: the barrier check's rounding margin needs at least {MIN_POINTS} seeded"
-            f" points with every |z_j| <= kb_j and x inside kc; only {count} of"
-            f" {MAX_BATCHES * SAMPLES} candidates were (kc too tight for kb and the reference,"
-            " or gains so large that alpha leaves kc)"
+            f"the barrier check's rounding margin needs at least {MIN_POINTS} seeded points with"
+            f" every |z_j| <= kb_j, x inside kc and u, z, dW/dt finite; only {count} of"
+            f" {why['candidates']} candidates were: {why['non-finite']} gave a non-finite"
+            " output (gains or rates too large for the build's type: controller.c, tau,"
+            f" sigma_inv), {why['outside kc']} had x outside kc (kc too tight for kb and the"
+            " reference, or gains so large that alpha leaves kc)"
         )
     rel = relative_bound(cfg, f, pts, real)
     z = np.asarray(ca.Function("z", law.inputs, [law.z]).map(count)(*pts)).T

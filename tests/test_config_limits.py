@@ -84,8 +84,8 @@ def test_a_misspelt_field_gives_one_message_naming_the_nearest(tmp_path, capsys)
     lines = _errors(tmp_path, capsys, PAPER.replace("sigma_inv = [", "sigma_invv = ["))
     body = "\n".join(lines)
     assert "controller.sigma_invv: unknown field" in body and "did you mean sigma_inv?" in body
-    assert "controller.sigma_inv: missing required field" in body
-    assert "nan" not in body  # no rule judged the missing value
+    assert "missing required field" not in body  # the same cause, said once
+    assert len(lines) == 1 and "nan" not in body  # no rule judged the missing value
 
 
 def test_a_negative_width_is_not_also_judged_for_coverage(tmp_path, capsys):
@@ -114,3 +114,27 @@ def test_a_network_of_too_many_nodes_is_refused_with_the_reason(tmp_path, capsys
     )
     lines = _errors(tmp_path, capsys, text)
     assert any("rbf.s1.centres: 2000 nodes; at most 1000 per network" in line for line in lines)
+
+
+def test_init_refusing_a_default_names_the_file_and_the_config_field(tmp_path, capsys):
+    """c3 = 1e39 is finite in double but not in float: the float build's init would refuse it."""
+    lines = _errors(
+        tmp_path, capsys, PAPER.replace("c = [226.0, 215.0, 256.0]", "c = [226.0, 215.0, 1e39]")
+    )
+    assert len(lines) == 1, lines
+    assert "the float build's init would reject" in lines[0]
+    assert "c3 = c[2] = inf (from controller.c[2] = 1e+39)" in lines[0]
+
+
+def test_rates_too_large_for_the_margin_name_the_cause(tmp_path, capsys):
+    """sigma_inv = 1e308 makes every rate overflow: the barrier margin has no points, and the
+    message says it was the non-finite outputs, not kc, and which fields set them."""
+    lines = _errors(tmp_path, capsys, PAPER.replace("sigma_inv = [1.7,", "sigma_inv = [1e308,"))
+    assert len(lines) == 1, lines
+    assert "rounding margin needs at least 1000 seeded points" in lines[0]
+    assert "80000 gave a non-finite output" in lines[0] and "sigma_inv" in lines[0]
+
+
+def test_a_literal_the_float_type_cannot_hold_names_the_file(tmp_path, capsys):
+    lines = _errors(tmp_path, capsys, PAPER.replace("u_max = 10.0", "u_max = 1e308"))
+    assert len(lines) == 1 and "controller.u_max = 1e+308" in lines[0], lines
