@@ -123,7 +123,7 @@ def _in_file(message: str, path: Path) -> str:
     if message.startswith(f"{path}:"):
         return message
     stem = f"{path.stem}: "
-    return f"{path}: {message[len(stem):] if message.startswith(stem) else message}"
+    return f"{path}: {message[len(stem) :] if message.startswith(stem) else message}"
 
 
 def _inspect(cfg: config.Config, args) -> int:
