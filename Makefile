@@ -33,7 +33,7 @@ help:
 	@echo "make test             the test suite (pytest); it tests configs/paper.toml whatever CONFIG"
 	@echo "                      says, so generated/ must be from it (make generate)"
 	@echo "make test-fast        the suite less its slow tests and those needing a tool other than gcc"
-	@echo "                      (markers: pyproject.toml); under a minute"
+	@echo "                      (markers: pyproject.toml); about 3 min of CPU"
 	@echo "make verify           every check of the compiled C: references, closed loop with delay,"
 	@echo "                      Lyapunov constants, proven bounds, sample-time map, ablations (3-5 min):"
 	@echo "                      build/report/ (VERIFY_FLAGS=--quick: a smoke run; python -m verify --help)"
