@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import sys
 import textwrap
 from dataclasses import dataclass
 from pathlib import Path
@@ -330,6 +331,7 @@ def render_controller(cfg: Config, build: Build, form: Form = DERIVED) -> dict[s
 
 
 _SCALES: dict[tuple, tuple[tuple[float, ...], int]] = {}
+BIG_KERNEL = 5_000  # operations: from here the margin's sampling takes a minute or more
 
 
 def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[tuple[float, ...], int]:
@@ -339,6 +341,13 @@ def _barrier_scales(cfg: Config, build: Build, form: Form) -> tuple[tuple[float,
     if key not in _SCALES:
         f = kernel_function(cfg, build.barrier, form)
         law = derive(cfg, build.barrier, form)
+        if f.n_instructions() > BIG_KERNEL:  # minutes, not seconds: say what is going on
+            print(
+                f"{cfg.name}: the {build.real.name} barrier margin: sampling up to"
+                f" {rounding.SAMPLES:,} points of a law of {f.n_instructions():,} operations",
+                file=sys.stderr,
+                flush=True,
+            )
         _SCALES[key] = rounding.barrier_scales(cfg, f, law, build.real.name)
     return _SCALES[key]
 

@@ -54,6 +54,7 @@ UNIT_ROUNDOFF = {"double": 2.0**-53, "float": 2.0**-24}
 ROUNDINGS_PER_OPERATION = 2  # a shared reciprocal: 1/b, then a * (1/b); libm within 1 ulp
 K_INPUT_ROUNDINGS = 8  # init computes each kernel constant from a few fields in the build's type
 SAMPLES = 10_000
+CHUNK = 1_000  # points per reverse sweep (bounds its memory: instructions x CHUNK values)
 MIN_POINTS = 1_000  # fewer points of the checked set: the sampled supremum means little
 MAX_BATCHES = 8
 SEED = 14
@@ -223,10 +224,19 @@ def _runtime_value(cfg, member: str):
     raise KeyError(member)
 
 
-def draw(cfg, law, count: int, rng, band=(NEAR_BARRIER, 1.0), every: int = 2) -> list[np.ndarray]:
+def alpha_maps(law, count: int) -> list[ca.Function]:
+    """alpha_1 .. alpha_{n-1} of the derivation, each mapped over ``count`` points (built once:
+    for a kernel of many nodes, building the map costs as much as evaluating it)."""
+    n = law.x.numel()
+    return [ca.Function("a", law.inputs, [law.terms[f"alpha{i}"]]).map(count) for i in range(1, n)]
+
+
+def draw(
+    cfg, law, count: int, rng, band=(NEAR_BARRIER, 1.0), every: int = 2, alphas=None
+) -> list[np.ndarray]:
     """``count`` candidate points (before the bound and finiteness filter): every ``every``-th
     has one |z_j| / kb_j uniform in ``band`` (one (low, high) pair, or one per step), the
-    others |z_j| <= kb_j."""
+    others |z_j| <= kb_j. ``alphas``: :func:`alpha_maps` of ``count``, if already built."""
     d = designs.of(cfg)
     n = d.n
     kb = _runtime_value(cfg, "kb")
@@ -246,8 +256,7 @@ def draw(cfg, law, count: int, rng, band=(NEAR_BARRIER, 1.0), every: int = 2) ->
     z[step, near] *= kb[step]
     x = np.zeros((n, count))
     x[0] = yd[0] + z[0]
-    for i in range(1, n):
-        alpha = ca.Function("a", law.inputs, [law.terms[f"alpha{i}"]]).map(count)
+    for i, alpha in enumerate(alphas or alpha_maps(law, count), start=1):
         x[i] = np.asarray(alpha(x, yd, *W, k)).ravel() + z[i]
     return [x, yd, *W, k]
 
@@ -267,8 +276,9 @@ def _sample(cfg, law, count: int, seed: int) -> tuple[list[np.ndarray], dict[str
     kept, have = [], 0
     why = {"candidates": 0, "outside kc": 0, "non-finite": 0}
     f = law.function().map(count)
+    alphas = alpha_maps(law, count)
     for _ in range(MAX_BATCHES):
-        inputs = draw(cfg, law, count, rng)
+        inputs = draw(cfg, law, count, rng, alphas=alphas)
         with np.errstate(all="ignore"):
             outs = f(*inputs)
         inside = np.all(np.abs(inputs[0]) < kc[:, None], axis=0)
@@ -291,12 +301,20 @@ def relative_bound(cfg, f: ca.Function, inputs: list[np.ndarray], real: str) -> 
     """E_i / kb_i at each point (points, n) for the build type ``real``."""
     u = UNIT_ROUNDOFF[real]
     k_index = len(inputs) - 1
-    E = first_order_bound(
-        f,
-        inputs,
-        1,  # z
-        lambda op: rounding_of(op, u),
-        lambda i: K_INPUT_ROUNDINGS * u if i == k_index else 0.0,
+    npts = inputs[0].shape[1]
+    # in chunks of points: the sweep holds every intermediate of the list at every point of
+    # a chunk (a kernel of a thousand nodes would need GBs for 10,000 points at once)
+    E = np.concatenate(
+        [
+            first_order_bound(
+                f,
+                [a[:, lo : lo + CHUNK] for a in inputs],
+                1,  # z
+                lambda op: rounding_of(op, u),
+                lambda i: K_INPUT_ROUNDINGS * u if i == k_index else 0.0,
+            )
+            for lo in range(0, npts, CHUNK)
+        ]
     )
     return E / _runtime_value(cfg, "kb")
 
