@@ -38,10 +38,29 @@ def test_the_catalogue_has_25_mutants_of_every_class(name, role):
     assert len(cat) >= 25, len(cat)
     assert len({m.name for m in cat}) == len(cat)
     kinds = [m.kind for m in cat]
-    assert set(kinds) == set(mutants.CLASSES)
+    # a kernel without a comparison (the chains' gains do not read sign_u) has no such mutant
+    compares = re.search(r"= \(w\d+ [<>=!]=? ", _kernel(CONFIGS[name], role)) is not None
+    assert set(kinds) == set(mutants.CLASSES) - ({mutants.COMPARISON} if not compares else set())
     assert kinds.count(mutants.DEFECT) == 9  # the nine planted defects of issue 14
     assert kinds.count(mutants.OPERATOR) >= 5 and kinds.count(mutants.CONSTANT) >= 4
     assert all(m.role == role for m in cat)
+    names = {m.name for m in cat}
+    if name == "paper":  # the EHS: its sign(u) comparisons and its pressure check
+        assert kinds.count(mutants.COMPARISON) >= 4
+        assert {"domain-threshold-halved", "domain-check-inclusive"} <= names
+        assert [m.name for m in cat if m.equivalent] == [
+            m.name for m in cat if m.kind == mutants.COMPARISON and "-lt-for-le" in m.name
+        ]
+    else:
+        assert not any(n.startswith("domain-") for n in names) and not any(
+            m.equivalent for m in cat
+        )
+
+
+def _kernel(folder, role: str) -> str:
+    text = (folder / manifest.load(folder).build(role).source).read_text()
+    start, end = mutants._kernel_span(text)
+    return text[start:end]
 
 
 @pytest.mark.slow

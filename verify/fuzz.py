@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from codegen import manifest
+from codegen import cprint, manifest
 from codegen.chain_config import ChainConfig
 from verify import binding, cli
 from verify.cross import BUILDS, FIRMWARE_SRC, firmware_build, tool
@@ -61,9 +61,67 @@ def domain_fault(generated: Path, build_name: str) -> str | None:
     return found.group(1) if found else None
 
 
-def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -> Path:
-    """Compile the fuzz target for one build: sanitized, or instrumented for coverage. The
-    target #includes the build's source (its oracle calls the static kernel), compiled with
+def domain_oracle(cfg, generated: Path, build_name: str) -> str | None:
+    """C for the oracle's model of the build's domain check, or None for a chain without one:
+    ``domain_holds(p, x)``, the condition of the config's chain (``[domain] condition``; the
+    EHS's ``abs(x3) * J_by_Dm < Ps``, codegen/chains/ehs.toml) over the states x and the
+    kernel constants it reads, each recomputed from the parameters p by its formula (as init
+    computes c->k, in the build's real type), and ``FUZZ_DOMAIN_FAULT``, its code's name.
+    Taken from the config, not from the generated source, so that a changed check in the
+    source (a threshold, a comparison) differs from the oracle; the fault's name is checked
+    against the code -4 the header declares. ValueError if the two disagree."""
+    from codegen import design, parameters
+
+    dom = design.of(cfg).chain.domain
+    declared = domain_fault(generated, build_name)
+    if dom is None or declared is None:
+        if dom is not None or declared is not None:
+            raise ValueError(
+                f"{generated}: the config's chain has "
+                + (f"the domain fault ERR_{dom.fault}" if dom else "no domain condition")
+                + f" but the {build_name} build's header declares "
+                + (f"{declared} = -4" if declared else "no domain fault")
+            )
+        return None
+    if declared != f"ERR_{dom.fault}":
+        raise ValueError(
+            f"{generated}: the {build_name} build's header declares {declared} = -4, the"
+            f" config's chain ERR_{dom.fault}"
+        )
+    entry = firmware_build(generated, build_name)[0]
+    real = cprint.FLOAT if entry.real == "float" else cprint.DOUBLE
+    ch = design.of(cfg).chain
+    states = {f"x{i + 1}": i for i in range(ch.n)}
+    formulas = {k.name: k.formula for k in parameters.kernel(ch)}
+    used = sorted(dom.condition.names - set(states))
+    lines = [
+        f"/* The domain condition of the config's chain, {dom.condition.text} (its",
+        " * [domain]), for verify/csrc/fuzz/fuzz_ctrl.c: written by verify/fuzz.py. */",
+        f"#define FUZZ_DOMAIN_FAULT ERR_{dom.fault}",
+        f"#define FUZZ_DOMAIN_CONDITION {json.dumps(dom.condition.text)}",
+        "static int domain_holds(const params_t *p, const ctrl_real *x)",
+        "{",
+        *(
+            f"    const ctrl_real k_{n} = {parameters.c_expression(formulas[n], real.literal)};"
+            for n in used
+        ),
+        "    (void)p;",
+        "    (void)x;",
+        "    return "
+        + dom.condition.c_text(
+            lambda n: f"x[{states[n]}]" if n in states else f"k_{n}", real.call, real.literal
+        )
+        + ";",
+        "}",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def build(generated: Path, out: Path, build_name: str, cfg, coverage: bool = False) -> Path:
+    """Compile the fuzz target for one build of ``cfg``'s C in ``generated``: sanitized, or
+    instrumented for coverage. The target #includes the build's source (its oracle calls the
+    static kernel) and the oracle's domain condition (:func:`domain_oracle`), compiled with
     -ffp-contract=off so that the oracle's arithmetic matches the runtime's bit for bit."""
     entry, defines = firmware_build(generated, build_name)
     clang = tool("clang", "clang and libclang-rt-14-dev")
@@ -72,10 +130,13 @@ def build(generated: Path, out: Path, build_name: str, coverage: bool = False) -
         if coverage
         else ["-O1", "-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all"]
     )
-    fault = domain_fault(generated, build_name)
-    defines = (*defines, f'-DFUZZ_RUNTIME_SOURCE="{entry.source}"',
-               *([f"-DFUZZ_DOMAIN_FAULT={fault}"] if fault else []))  # fmt: skip
     out.parent.mkdir(parents=True, exist_ok=True)
+    domain = domain_oracle(cfg, generated, build_name)
+    if domain is not None:
+        oracle = out.parent / f"{out.name}-domain.h"
+        oracle.write_text(domain)
+        defines = (*defines, f'-DFUZZ_DOMAIN_SOURCE="{oracle.resolve()}"')
+    defines = (*defines, f'-DFUZZ_RUNTIME_SOURCE="{entry.source}"')
     cmd = [
         clang, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", *flags,
         *defines, "-I", str(generated), "-I", str(binding.include_dir(generated, out.parent)),
@@ -175,10 +236,10 @@ def replay(exe: Path, corpus: Path) -> subprocess.CompletedProcess:
                               capture_output=True, text=True, cwd=work)  # fmt: skip
 
 
-def coverage(generated: Path, build_name: str, corpus: Path, work: Path) -> dict[str, float]:
+def coverage(generated: Path, build_name: str, cfg, corpus: Path, work: Path) -> dict[str, float]:
     """Line, branch and function coverage [%] of the build's generated source by ``corpus``."""
     source = firmware_build(generated, build_name)[0].source
-    exe = build(generated, work / f"fuzz-cov-{build_name}", build_name, coverage=True)
+    exe = build(generated, work / f"fuzz-cov-{build_name}", build_name, cfg, coverage=True)
     raw, data = work / f"{build_name}.profraw", work / f"{build_name}.profdata"
     proc = subprocess.run(
         [str(exe), "-runs=0", f"-artifact_prefix={work}/", str(corpus)],
@@ -242,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     status = 0
     for name in BUILDS:
         corpus = corpus_of(cfg, name)
-        exe = build(args.generated.resolve(), work / f"fuzz-{name}", name)
+        exe = build(args.generated.resolve(), work / f"fuzz-{name}", name, cfg)
         start = corpus if corpus.is_dir() else "an empty corpus (none committed)"
         print(f"{name}: fuzzing {args.seconds:g} s from {start} ...", flush=True)
         try:
@@ -251,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"FAILED: {e}", file=sys.stderr)
             status = 1
             continue
-        cov = coverage(args.generated.resolve(), name, work / f"corpus-{name}", work)
+        cov = coverage(args.generated.resolve(), name, cfg, work / f"corpus-{name}", work)
         print(
             f"{name}: {r.executions:,} executions, {r.edges} edges / {r.features} features, "
             f"corpus {r.corpus_in} -> {r.corpus_out}; the corpus after the run covers "

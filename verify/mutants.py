@@ -4,10 +4,11 @@ runtime and the printed kernel, against the test suite and the fuzz target.
 A mutant is one small, deliberate change to one build's source in a copy of a generated
 folder: the nine semantic defects an adversarial review planted by hand (issue 14: NaN reported
 as the domain fault, init accepting kb > kc, a barrier violation returned as OK, ...), further
-comparison and constant changes of the runtime, and operator, constant and index changes of the
-kernel printed from CasADi. Each is written against the text the templates print (anchored by
-prefix, never by line number) and refuses to apply if its anchor is not found exactly as many
-times as it expects, so a template change cannot silently turn a mutant into the original.
+comparison and constant changes of the runtime (the domain check's among them), and operator,
+constant, index and comparison changes of the kernel printed from CasADi. Each is written
+against the text the templates print (anchored by prefix, never by line number) and refuses
+to apply if its anchor is not found exactly as many times as it expects, so a template change
+cannot silently turn a mutant into the original.
 
 :func:`catalogue` lists the mutants of a generated folder's build; :func:`apply` writes one
 into a copy.
@@ -61,7 +62,8 @@ DEFECT = "planted defect"  # the nine semantic defects of issue 14
 RUNTIME = "runtime"  # comparisons, constants and statements of the runtime around the kernel
 OPERATOR = "kernel operator"  # + - * / swapped in a kernel statement
 CONSTANT = "kernel constant"  # a literal or an input index of the kernel changed
-CLASSES = (DEFECT, RUNTIME, OPERATOR, CONSTANT)
+COMPARISON = "kernel comparison"  # a comparison of the kernel changed (<= to <, == to !=, ...)
+CLASSES = (DEFECT, RUNTIME, OPERATOR, CONSTANT, COMPARISON)
 
 
 @dataclass(frozen=True)
@@ -122,6 +124,7 @@ def _runtime_mutants(role: str, p: str, zero: str, has_domain: bool) -> list[Mut
     P = p.upper()
     domain = f"{P}ERR_PRESSURE" if has_domain else f"{P}ERR_STATE"
     fabs = "fabsf" if zero.endswith("f") else "fabs"
+    half = "5.0e-01f" if zero.endswith("f") else "0.5"
     m = [
         # the nine of issue 14
         (DEFECT, "nan-as-domain", f"a non-finite input is reported as {domain[len(P):]}",
@@ -170,12 +173,46 @@ def _runtime_mutants(role: str, p: str, zero: str, has_domain: bool) -> list[Mut
          _replace("amplification = amplification * (gain * gain);",
                   "amplification = amplification * gain;")),
     ]  # fmt: skip
+    if has_domain:  # the domain check the template prints from ${domain_check}
+        check = rf"(    if \(!\(.*) < (\S[^\n]*)\)\) \{{(\n\s*return {re.escape(domain)};)"
+        m += [
+            (RUNTIME, "domain-threshold-halved",
+             "the domain check's threshold halved (the EHS: |J x3 / Dm| < Ps / 2)",
+             _sub(check, rf"\1 < (\2 * {half}))) {{\3")),
+            (RUNTIME, "domain-check-inclusive",
+             "the domain boundary counts as inside (the EHS: |J x3 / Dm| = Ps accepted)",
+             _sub(check, r"\1 <= \2)) {\3")),
+        ]  # fmt: skip
     return [Mutant(name, kind, what, role, change) for kind, name, what, change in m]
 
 
-# Survivors that are equivalent mutants, with the reason (none so far: every mutant of the
-# catalogue is killed by a test or the fuzz target).
+# Survivors that are equivalent mutants, with the reason.
 EQUIVALENT: dict[str, str] = {}
+
+# The EHS's (a build with the ERR_PRESSURE domain check): the first comparison of its kernel is
+# sign(u) of the last gain g(x3, u) = g0 sqrt(Ps - sign_u J_by_Dm x3), decided on the numerator.
+_SIGN_U_BOUNDARY = (
+    "`0 <= v` (v the numerator of u = v / d, d = g0 sqrt(Ps - sign_u J_by_Dm x3); the result"
+    " feeds sign_u only: +1 if 0 <= v, else -1) and `0 < v` differ only at v = +0 or -0 (a NaN"
+    " or infinite v compares alike), where sign_u is -1 instead of +1. u = v / d is then a zero"
+    " with v's sign in both: d > 0 in both, since the runtime's domain check has proved"
+    " fl(|x3| J_by_Dm) < Ps, the radicand subtracts the same magnitude fl(J_by_Dm x3), so"
+    " Ps -+ that is > 0 and its sqrt > 0, and g0 > 0 (init) with 0 / +inf = 0 if the product"
+    " overflows. z and dW do not read sign_u, the runtime tests u only (finite, |u| > u_max)."
+    " The one difference left: d rounding to 0 in exactly one of the two (0 / 0 = NaN,"
+    " ERR_NUMERIC instead of OK) at an input whose v is exactly 0, which needs g0 sqrt(Ps -+"
+    " fl(J_by_Dm x3)) to underflow (below 2^-1075 in double, 2^-150 in float): with the"
+    " config's parameters impossible, as the smallest positive radicand, half an ulp of Ps"
+    " (Ps - t is exact for t >= Ps / 2 and a multiple of ulp(t)), gives d >= 83.8 sqrt(9.3e-10)"
+    " = 2.6e-3 in double (83.8 sqrt(0.5) = 59 in float); reachable only with run-time"
+    " parameters that make g0 or Ps subnormal-small."
+    " Not killable by a test of the documented contract short of such parameters and an"
+    " input with v = 0 exactly, which no test or fuzz input constructs."
+)
+EHS_EQUIVALENT: dict[str, str] = {
+    "kernel-cmp-w25-0-lt-for-le": _SIGN_U_BOUNDARY,  # log and f32
+    "kernel-cmp-w21-0-lt-for-le": _SIGN_U_BOUNDARY,  # quadratic
+}
 
 
 # The kernel statements the operator and constant mutants pick from: `wN = wA op wB;`.
@@ -185,6 +222,14 @@ _INPUT = re.compile(r"^(\s*w\d+ = )(x|yd|k)\[(\d+)\];$", re.M)
 _SWAP = {"+": "-", "-": "+", "*": "+", "/": "*"}
 OPERATOR_MUTANTS = 8  # kernel statements changed, evenly spread over the kernel
 INPUT_MUTANTS = 4
+# `wN = (wA op b) ? ... : ...;`, CasADi's printing of its comparison operations (the EHS: the
+# sign of u in the last gain g(x3, u)); each relation gets its boundary moved and its direction
+# turned, each equality test its negation
+_COMPARE = re.compile(r"^(\s*w\d+ = \(w\d+ )(<=|<|>=|>|==|!=)( [^()\s]+\) \? [^;]+;)$", re.M)
+_COMPARE_TO = {"<=": ("<", ">="), "<": ("<=", ">"), ">=": (">", "<="), ">": (">=", "<"),
+               "==": ("!=",), "!=": ("==",)}  # fmt: skip
+_OP_NAME = {"<=": "le", "<": "lt", ">=": "ge", ">": "gt", "==": "eq", "!=": "ne"}
+COMPARISON_SITES = 6  # kernel comparisons changed at most, evenly spread over the kernel
 
 
 def _kernel_span(text: str) -> tuple[int, int]:
@@ -237,6 +282,14 @@ def _kernel_mutants(role: str, text: str) -> list[Mutant]:
         out.append(Mutant(f"kernel-index-{line.split()[0]}-{m.group(2)}{index}", CONSTANT,
                           f"`{line}` reads {m.group(2)}[{other}]", role,
                           _at(m.start(), m.end(), new)))  # fmt: skip
+    for site, m in enumerate(_spread(list(_COMPARE.finditer(kernel)), COMPARISON_SITES)):
+        op, line = m.group(2), m.group(0).strip()
+        for to in _COMPARE_TO[op]:
+            new = f"{m.group(1)}{to}{m.group(3)}"
+            tag = f"{line.split()[0]}-{site}-{_OP_NAME[to]}-for-{_OP_NAME[op]}"
+            out.append(Mutant(f"kernel-cmp-{tag}",
+                              COMPARISON, f"`{line}` with {to} for {op}", role,
+                              _at(m.start(), m.end(), new)))  # fmt: skip
     return out
 
 
@@ -250,12 +303,16 @@ def catalogue(generated: str | Path, roles: tuple[str, ...] = ("log",)) -> list[
         text = (Path(generated) / b.source).read_text()
         zero = "0.0e+00f" if b.real == "float" else "0.0"
         has_domain = f"{b.prefix.upper()}ERR_PRESSURE" in text
-        out += _runtime_mutants(role, b.prefix, zero, has_domain)
-        out += _kernel_mutants(role, text)
+        equivalent = {**EQUIVALENT, **(EHS_EQUIVALENT if has_domain else {})}
+        out += [
+            dataclasses.replace(x, equivalent=equivalent.get(x.name))
+            for x in (*_runtime_mutants(role, b.prefix, zero, has_domain),
+                      *_kernel_mutants(role, text))
+        ]  # fmt: skip
     names = [x.name for x in out]
     if len(set(names)) != len(names):
         raise ValueError(f"mutant names must be unique: {sorted(names)}")
-    return [dataclasses.replace(x, equivalent=EQUIVALENT.get(x.name)) for x in out]
+    return out
 
 
 def by_name(generated: str | Path, name: str, roles: tuple[str, ...] = ("log",)) -> Mutant:
@@ -313,6 +370,7 @@ QUICK = {
     RUNTIME: ("barrier-check-inclusive",),
     OPERATOR: (),
     CONSTANT: (),
+    COMPARISON: ("kernel-cmp-w25-0-ge-for-le",),
 }
 BASELINE = "(intact)"  # the unmutated copy, run first: it must survive
 _FAILED = re.compile(r"^(FAILED|ERROR) (.+?)(?: - .*)?$", re.M)  # pytest's -ra summary lines
@@ -462,8 +520,8 @@ def run_fuzz(folder: Path, role: str, cfg, seconds: float, work: Path) -> Verdic
         return Verdict(None, 0.0, f"the fuzz target does not drive the {role} build")
     work.mkdir(parents=True, exist_ok=True)
     try:
-        exe = fuzz.build(folder, work / f"fuzz-{name}", name)
-    except RuntimeError as e:  # a compile error (ToolMissing is one too)
+        exe = fuzz.build(folder, work / f"fuzz-{name}", name, cfg)
+    except (RuntimeError, ValueError) as e:  # a compile error (ToolMissing is one too)
         return Verdict(None, 0.0, "", f"the fuzz target does not build: {str(e)[-1500:]}")
     t0 = time.perf_counter()
     try:
@@ -722,7 +780,10 @@ def markdown(
         " defects of issue 14), *runtime* (comparisons, constants and statements of the"
         " runtime around the kernel), *kernel operator* (+ - * / swapped in a kernel"
         " statement, spread evenly over the kernel), *kernel constant* (a literal or an input"
-        " index of the kernel). Every mutant compiles under"
+        " index of the kernel), *kernel comparison* (each comparison of the kernel, CasADi's"
+        " `wN = (wA <= wB) ? ...`: a relation's boundary moved and its direction turned, an"
+        " equality test negated; the EHS's decide sign(u) in g(x3, u)). Every mutant compiles"
+        " under"
         f" `gcc {' '.join(STRICT)} -c` (else the run is an error, not a kill).",
         f"- **Tests**: {premises['tests']}",
         f"- **Fuzz target**: {premises['fuzz']}",

@@ -6,8 +6,13 @@
  * linked, so that the oracle can call the build's own static kernel <prefix>kernel_law.
  * Sizes, networks, the params_t rules and the barrier check's scales s come from
  * ehs_binding.h (EHS_N, EHS_NYD, EHS_FOR_NETWORKS, EHS_PARAM_RULES, ROLE_*_BARRIER_SCALE):
- * one source for any chain. -DFUZZ_DOMAIN_FAULT=ERR_<F> names the build's domain fault (the
- * EHS: ERR_PRESSURE, code -4); without it the build has none and must never return -4.
+ * one source for any chain. -DFUZZ_DOMAIN_SOURCE='"<file>"' names the oracle's domain
+ * condition, written by verify/fuzz.py (domain_oracle) from the config's chain, not from the
+ * generated source: FUZZ_DOMAIN_FAULT (ERR_<F>; the EHS: ERR_PRESSURE, code -4),
+ * FUZZ_DOMAIN_CONDITION (its text) and domain_holds(p, x), the condition over the states and
+ * the kernel constants it reads, each recomputed from p by the formula init uses, in the
+ * build's real type (the EHS: fabs(x[2]) * (p->J / p->Dm) < p->Ps, the check the header
+ * documents, bit for bit). Without it the build has no domain check and must never return -4.
  *
  * Input: a header byte, then operations until the bytes run out (reads past the end give
  * zeros; at most MAX_CALLS law and step calls per input).
@@ -66,8 +71,8 @@
  *   law and step: the expected status is the first of, in this order:
  *     ERR_PARAM      a NULL c, in or out (law: or a NULL W_j or dW_j), or c not ready;
  *     ERR_NONFINITE  an entry of x or yd (law: or of the given W) NaN or infinite;
- *     the domain fault, accepted when the call returns it here (the inputs finite: the
- *                    condition itself is the config's, not the oracle's);
+ *     the domain fault  !domain_holds(p, x), p the shadow's parameters (builds with a
+ *                    domain condition; FUZZ_DOMAIN_SOURCE);
  *     ERR_STATE      some |x_i| >= ORACLE_BOUND(c, i) = kc_i (CONSTRAINED builds);
  *     then the kernel <prefix>kernel_law(x, yd, W, c->k) gives u_raw, z, dW:
  *     ERR_BARRIER    some non-NaN z_i with !(|z_i| < ORACLE_BARRIER(c, i)) (CONSTRAINED):
@@ -144,6 +149,10 @@ typedef CTRL(t) inst_t;
 typedef CTRL(params_t) params_t;
 typedef CTRL(input_t) input_t;
 typedef CTRL(output_t) output_t;
+
+#if defined(FUZZ_DOMAIN_SOURCE)
+#include FUZZ_DOMAIN_SOURCE
+#endif
 
 enum {
     ST_OK = CTRL_UP(OK),
@@ -688,9 +697,8 @@ static void expect_refused(expect_t *e, const char *why)
     e->why = why;
 }
 
-/* law's result at weights W, for an instance that is ready and non-NULL arguments; got is
- * the status the call returned (the domain fault is accepted when the inputs are finite). */
-static void expect_law(const inst_t *c, const shadow_t *s, const input_t *in, wset *W, int got,
+/* law's result at weights W, for an instance that is ready and non-NULL arguments */
+static void expect_law(const inst_t *c, const shadow_t *s, const input_t *in, wset *W,
                        expect_t *e)
 {
     ctrl_real u, z[EHS_N];
@@ -702,11 +710,13 @@ static void expect_law(const inst_t *c, const shadow_t *s, const input_t *in, ws
         e->why = "a non-finite x, yd or W";
         return;
     }
-    if (HAS_DOMAIN && got == ST_DOMAIN) {
+#if HAS_DOMAIN
+    if (!domain_holds(&s->p, in->x)) {
         e->status = ST_DOMAIN;
-        e->why = "the domain fault (accepted: the inputs are finite)";
+        e->why = "the domain condition " FUZZ_DOMAIN_CONDITION " does not hold";
         return;
     }
+#endif
 #if CONSTRAINED
     for (i = 0; i < EHS_N; ++i) {
         if (fabs((double)in->x[i]) >= (double)ORACLE_BOUND(c, i)) {
@@ -746,10 +756,10 @@ static void expect_law(const inst_t *c, const shadow_t *s, const input_t *in, ws
 }
 
 /* step = law at the shadow's weights, then W + Ts dW */
-static void expect_step(const inst_t *c, shadow_t *s, const input_t *in, int got, expect_t *e)
+static void expect_step(const inst_t *c, shadow_t *s, const input_t *in, expect_t *e)
 {
     int k;
-    expect_law(c, s, in, &s->W, got, e);
+    expect_law(c, s, in, &s->W, e);
     if (e->status < 0) return;
     for (k = 0; k < NW; ++k) {
         *w_at(&e->W_next, k) = *w_at(&s->W, k) + (s->p.Ts * *w_at(&e->dW, k));
@@ -943,7 +953,7 @@ static void op_step(fuzz_t *fz, int i, int what)
     } else if (!s->ready) {
         expect_refused(&e, "the instance is not initialised");
     } else {
-        expect_step(&fz->c[i], s, &fz->in, st, &e);
+        expect_step(&fz->c[i], s, &fz->in, &e);
     }
     check_result(fz, st, &e, what == 3 ? NULL : &out, NULL, 0, s);
     if (st >= 0) {
@@ -986,7 +996,7 @@ static void op_law(fuzz_t *fz, int i, wset *W, int what, int j)
     } else if (!s->ready) {
         expect_refused(&e, "the instance is not initialised");
     } else {
-        expect_law(&fz->c[i], s, &fz->in, &given, st, &e);
+        expect_law(&fz->c[i], s, &fz->in, &given, &e);
     }
     check_result(fz, st, &e, what == 3 ? NULL : &out, &dW, null_dw, s);
     REQUIRE(fz, own || memcmp(W, &given, sizeof given) == 0, "law changed its W");
