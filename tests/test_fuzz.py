@@ -1,7 +1,7 @@
 """libFuzzer with a contract oracle over init, reset, law and step of both builds (ASan +
 UBSan), from the committed corpus: a bounded run finds nothing, the corpus covers the
 runtime, and each of the nine planted defects of issue 14 (verify/mutants.py) and the halved
-domain threshold is found."""
+domain threshold is found, from the corpus and by the fuzzer on its own within 60 s."""
 
 from __future__ import annotations
 
@@ -21,8 +21,10 @@ SECONDS = float(os.environ.get("EHS_FUZZ_SECONDS", 20 if IN_CI else 5))
 # A planted defect must be found within this: from the committed corpus, replaying it finds
 # each in well under a second (the oracle trips on the first call that shows the defect).
 DEFECT_SECONDS = 30
-# issue 14's bar: each defect found within 60 s from an empty corpus (the measurement is
-# optional: EHS_FUZZ_TIME_TO_FIND=1; about 1 s each on the development machine)
+# issue 14's bar: the fuzz target on its own (an empty corpus) finds each defect within 60 s.
+# Asserted by default for libFuzzer's seed 1 (measured: 0.3-2.3 s each; the 20 cases of both
+# builds, with their builds and the corpus runs, in about 135 s on the 2-core development
+# machine); EHS_FUZZ_TIME_TO_FIND=1 measures seeds 1, 2 and 3.
 EMPTY_SECONDS = 60
 ROLES = {name: role for name, (role, _) in BUILDS.items()}
 DEFECTS = [m.name for m in mutants.catalogue(GENERATED) if m.kind == mutants.DEFECT]
@@ -82,9 +84,14 @@ def _mutated_target(build: str, name: str, cfg, tmp_path):
 @pytest.mark.parametrize("name", FOUND)
 @pytest.mark.parametrize("build", list(BUILDS))
 def test_the_fuzzer_finds_each_planted_defect(tools, cfg, build, name, tmp_path):
+    """From the committed corpus within DEFECT_SECONDS, and on its own (an empty corpus,
+    libFuzzer's seed 1) within issue 14's 60 s."""
     exe = _mutated_target(build, name, cfg, tmp_path)
     found = fuzz.time_to_find(exe, DEFECT_SECONDS, tmp_path, fuzz.CORPUS / build)
     assert found is not None, f"{build}: {name} not found within {DEFECT_SECONDS} s"
+    alone = fuzz.time_to_find(exe, EMPTY_SECONDS, tmp_path, None, seed=1)
+    print(f"{build} {name}: found from the corpus after {found:.1f} s, on its own after {alone} s")
+    assert alone is not None, f"{build}: {name} not found from an empty corpus within 60 s"
 
 
 def test_the_oracles_domain_condition_is_the_configs(cfg, tmp_path):
@@ -106,7 +113,7 @@ def test_the_oracles_domain_condition_is_the_configs(cfg, tmp_path):
 
 @pytest.mark.skipif(
     not os.environ.get("EHS_FUZZ_TIME_TO_FIND"),
-    reason="the time-to-find from an empty corpus is measured with EHS_FUZZ_TIME_TO_FIND=1",
+    reason="three seeds from an empty corpus with EHS_FUZZ_TIME_TO_FIND=1 (seed 1: by default)",
 )
 @pytest.mark.parametrize("name", FOUND)
 @pytest.mark.parametrize("build", list(BUILDS))
