@@ -162,7 +162,7 @@ def test_the_runner_kills_a_subset_of_every_class_and_fails_on_an_unjustified_su
     and tests/test_kernel.py (the intact copy passes them: the check can fail), and a mutant
     that changes only a comment, which survives and fails the run until it is justified."""
     cat = mutants.catalogue(GENERATED)
-    pick = [next(m for m in cat if m.kind == k).name for k in mutants.CLASSES]
+    pick = [next(m for m in cat if m.kind == k and not m.equivalent).name for k in mutants.CLASSES]
     real = mutants.catalogue
     monkeypatch.setattr(mutants, "catalogue", lambda g, roles=("log",): [*real(g, roles),
                         comment_only(roles[0])])  # fmt: skip
@@ -180,7 +180,7 @@ def test_the_runner_kills_a_subset_of_every_class_and_fails_on_an_unjustified_su
     assert all(m["tests"]["detail"].startswith("tests/test_") for m in data["mutants"][:-1])
     text = (out / "mutants.md").read_text()
     assert "`comment-only` (runtime: a comment of the runtime changed): **SURVIVED**" in text
-    assert "| all | 5 | 4/5 (80 %) | - | 4/5 (80 %) | 0 | 1 | 0 |" in text
+    assert "| all | 6 | 5/6 (83 %) | - | 5/6 (83 %) | 0 | 1 | 0 |" in text
 
     justified = dataclasses.replace(comment_only("log"), equivalent="it changes a comment")
     monkeypatch.setattr(mutants, "catalogue", lambda g, roles=("log",): [justified])
