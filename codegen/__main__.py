@@ -18,7 +18,13 @@ DEFAULT_CONFIG = Path("configs/paper.toml")
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """``--help`` that names every option's default (as ``verify.cli.Formatter``)."""
+    """``--help`` that names every option's default once (as ``verify.cli.Formatter``)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default is None or "default" in text:
+            return text
+        return super()._get_help_string(action)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -66,6 +66,8 @@ def write(files: dict[str, str], out_dir: Path) -> tuple[list[Path], list[Path]]
     also remove what the previous manifest listed and ``files`` does not. Returns the paths
     written and the paths removed."""
     out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"output folder {str(out_dir)!r}: is a file, not a folder")
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:

@@ -117,7 +117,7 @@ def test_an_output_path_that_is_a_file_is_refused(tmp_path, capsys):
     blocker = tmp_path / "generated"
     blocker.write_text("not a folder")
     assert generate("--config", str(PAPER), "--out", str(blocker)) == 2
-    assert f"output folder {str(blocker)!r}" in capsys.readouterr().err
+    assert f"output folder {str(blocker)!r}: is a file, not a folder" in capsys.readouterr().err
     assert blocker.read_text() == "not a folder"
     assert generate("--config", str(PAPER), "--out", str(blocker / "sub")) == 2
     assert "cannot create it" in capsys.readouterr().err
@@ -157,3 +157,15 @@ def test_a_failed_write_leaves_the_previous_files_intact(tmp_path, monkeypatch, 
     # no temp files either (the lock file, empty, stays)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["generated", "other.toml"]
+
+
+def test_help_names_each_default_once(capsys):
+    """An option whose help says its default, or whose None default the help explains, gets no
+    second "(default: None)"; the others keep argparse's "(default: ...)"."""
+    from verify import soak
+
+    with pytest.raises(SystemExit):
+        soak.main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: None)" not in text and "default: generated/ for" in text
+    assert "samples per build (default: 100000000)" in text

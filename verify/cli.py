@@ -46,7 +46,15 @@ def load_config(config: str | Path) -> Config:
 
 
 class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """``--help`` that names every option's default and keeps the docstring's line breaks."""
+    """``--help`` that names every option's default and keeps the docstring's line breaks;
+    an option whose help already says its default (or whose default None means "derived",
+    as its help explains) gets no second "(default: ...)"."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default is None or "default" in text:
+            return text
+        return super()._get_help_string(action)
 
 
 class _Parser(argparse.ArgumentParser):
