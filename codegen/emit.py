@@ -212,15 +212,18 @@ def _defaults(cfg: Config, real: RealType) -> str:
             member, field = (
                 (p.member, p.field) if p.scalar else (f"{p.member}[{i}]", f"{p.field}[{i}]")
             )
-            if p.member in BOUNDS_ROUNDED_DOWN and real.name == "float":
-                x = _toward_zero_float(x)
-            lines.append(f"    p->{member} = {_field_literal(real, field, x)};")
+            lines.append(f"    p->{member} = {_field_literal(real, field, _as_built(p, x, real))};")
     return "\n".join(lines)
 
 
 # Checked bounds whose float defaults round toward zero: the build's |x_i| < kc_i and
 # |z_i| < kb_i then never admit a value beyond the config's own bound.
 BOUNDS_ROUNDED_DOWN = ("kb", "kc")
+
+
+def _as_built(p, v: float, real: RealType) -> float:
+    """A default of member ``p`` as the build holds it (float bounds rounded toward zero)."""
+    return _toward_zero_float(v) if p.member in BOUNDS_ROUNDED_DOWN and real.name == "float" else v
 
 
 def _toward_zero_float(v: float) -> float:
@@ -362,10 +365,7 @@ def barrier_margins(cfg: Config, real: RealType, scales: tuple[float, ...]) -> t
 
 def _runtime_default(cfg: Config, member: str, real: RealType) -> tuple[float, ...]:
     p = next(p for p in runtime(designs.of(cfg)) if p.member == member)
-    values = tuple(float(v) for v in p.value(cfg))
-    if real.name == "float" and member in BOUNDS_ROUNDED_DOWN:
-        values = tuple(_toward_zero_float(v) for v in values)
-    return values
+    return tuple(_as_built(p, float(v), real) for v in p.value(cfg))
 
 
 def _barrier_margin_array(build: Build, margins: tuple[float, ...] | None) -> str:

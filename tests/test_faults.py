@@ -357,6 +357,21 @@ def barrier_margins(api: Api) -> tuple[float, ...]:
     return MANIFEST.build(api.build.name).barrier_margin
 
 
+def walk_down_until_ok(api, cfg, p, x, yd, ulps: int):
+    """Step x3 down one ulp at a time until the build says OK: the OK result, and the z3 of
+    every step before it (each must be ERR_BARRIER)."""
+    real = api.build.real
+    refused = []
+    for _ in range(ulps):
+        x[2] = float(np.nextafter(real(x[2]), real(-INF)))
+        r = api.step(api.new(cfg, p), x, yd)
+        if r.status == api.code("OK"):
+            return r, refused
+        assert_error(api, r, "ERR_BARRIER")
+        refused.append(r.z[2])
+    raise AssertionError(f"no OK within {ulps} ulps below kb3")
+
+
 def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):
     """Below kb3, by less than the margin m3 (z1 = z2 = 0 here, so G3 = 1), is ERR_BARRIER;
     the first z3 below kb3 - m3 is OK. The margin is a few ulps in double and
@@ -366,18 +381,9 @@ def test_the_barrier_check_keeps_the_rounding_margin(api, cfg):
     real = api.build.real
     kb, m = p.kb[2], barrier_margins(api)[2]
     limit = float(real(kb) - real(m))  # as the build computes it (G3 = 1)
-    seen_band = False
-    for _ in range(1000):
-        x[2] = float(np.nextafter(real(x[2]), real(-INF)))
-        r = api.step(api.new(cfg, p), x, yd)
-        if r.status == api.code("OK"):
-            break
-        assert_error(api, r, "ERR_BARRIER")
-        assert limit <= r.z[2] < kb  # inside kb, but within the margin
-        seen_band = True
-    else:
-        raise AssertionError("no OK within 1000 ulps below kb3")
-    assert seen_band, "one ulp below kb3 was OK: the check keeps no margin"
+    r, refused = walk_down_until_ok(api, cfg, p, x, yd, 1000)
+    assert all(limit <= z < kb for z in refused)  # inside kb, but within the margin
+    assert refused, "one ulp below kb3 was OK: the check keeps no margin"
     assert r.z[2] < limit
     assert kb - r.z[2] <= 2 * m  # and the margin is no wider than m3 (plus an ulp)
 
@@ -404,17 +410,8 @@ def test_the_margin_grows_with_the_square_of_the_earlier_gains(api, cfg):
     growth = (real(1) / (real(1) - ratio * ratio)) ** 2  # G3, as the build computes it
     assert 25 < growth < 30
     limit = float(real(kb) - real(m) * growth)
-    band = 0
-    for _ in range(5000):
-        x[2] = float(np.nextafter(real(x[2]), real(-INF)))
-        r = api.step(api.new(cfg, p), x, yd)
-        if r.status == api.code("OK"):
-            break
-        assert_error(api, r, "ERR_BARRIER")
-        band += r.z[2] < kb
-    else:
-        raise AssertionError("no OK within 5000 ulps below kb3")
-    assert band > 0
+    r, refused = walk_down_until_ok(api, cfg, p, x, yd, 5000)
+    assert sum(z < kb for z in refused) > 0
     assert r.z[2] < limit
     assert kb - r.z[2] <= 2 * m * growth
 
